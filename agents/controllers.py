@@ -28,12 +28,13 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg
 
-from crane_env.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile
+from crane_env.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
 
 __all__ = [
     "BASELINE_NAMES",
     "ConstantController",
     "Controller",
+    "FastShapedController",
     "LQRController",
     "ShapedController",
     "TrapezoidController",
@@ -165,6 +166,28 @@ class _OpenLoopProfileController(Controller):
     def _design_rope_length(self, observed: float) -> float:
         return observed
 
+    def plan_table(self, distance: float, rope_length: float):
+        """(positions, velocities) of the plan for ``distance`` [m] and ``rope_length`` [m] at the control
+        instants t_k = k dt, k = 0 .. K (K dt past the plan's end; beyond it the plan rests at its end).
+        Cached: the open-loop step and :mod:`agents.residual` read these tables."""
+        return self._cached_table(float(distance), float(rope_length))
+
+    def _make_table(self, distance: float, rope_length: float):
+        profile = self._plan(distance, rope_length)
+        n = int(math.ceil(profile.duration / self.control_dt)) + 2
+        t = np.arange(n + 1, dtype=float) * self.control_dt
+        pos, vel = np.asarray(profile.position(t), dtype=float), np.asarray(profile.velocity(t), dtype=float)
+        pos.flags.writeable = False
+        vel.flags.writeable = False
+        return pos, vel
+
+    @property
+    def _cached_table(self):
+        cache = self.__dict__.get("_table_cache")
+        if cache is None:
+            cache = self.__dict__["_table_cache"] = lru_cache(maxsize=256)(self._make_table)
+        return cache
+
     def _act(self, obs, state, starts):
         d = decode_observation(obs, self.max_speed)
         out = np.empty(obs.shape[0])
@@ -175,8 +198,9 @@ class _OpenLoopProfileController(Controller):
                 state[i, 1] = d["target_error"][i]
                 state[i, 2] = self._design_rope_length(float(d["rope_length"][i]))
             k = state[i, 0]
-            profile = self._plan(float(state[i, 1]), float(state[i, 2]))
-            v0, v1 = profile.velocity(np.array([k * dt, (k + 1.0) * dt]))
+            _, vel = self.plan_table(float(state[i, 1]), float(state[i, 2]))
+            j = min(int(k), vel.size - 2)
+            v0, v1 = vel[j], vel[j + 1]
             a = (v1 - v0) / dt
             # Never reverse: a drive decelerating to a stop stops at zero speed.  (The env's rail-end brake can
             # stop the trolley a few steps before the plan does when a move ends on the rail end; the rest of
@@ -286,6 +310,41 @@ class ShapedController(TrapezoidController):
         return ShapedProfile(self._trapezoid(distance, start), amps, times)
 
 
+class FastShapedController(ShapedController):
+    """The input-shaped move at the shortest ramp its shaper allows within the env's a_max.
+
+    :class:`ShapedController` shapes a trapezoid that already accelerates at up to a_max, and the shaper then
+    stretches each ramp by its length (half a swing period for ZV).  Here the base trapezoid's ramp time tau is
+    the shortest whose *shaped* acceleration stays within a_max (:func:`crane_env.profiles.fastest_shaped_ramp_time`):
+    for ZV with tau shorter than half the swing period, a ramp at 2 a_max, so the shaped move accelerates at
+    a_max for v_max / (2 a_max), coasts, and accelerates at a_max again half a swing period after it started
+    (a two-pulse, bang-coast-bang acceleration).  Nominal move (evaluate.py): within 0.02 m of the target from
+    23.3 s instead of ZV's 26.8 s, residual swing 0.003 deg; the price is a harder ride (peak swing 4.1 deg
+    against 1.4, W_k-weighted cabin vibration 1.8 mm/s^2 against 0.24).  tau is chosen per plan (it depends on the rope length).  Arguments as :class:`ShapedController`
+    without ``accel_time``; names ``zv_fast``, ``zvd_fast``, ``ei_fast`` (``zv_fast_5.7m`` with a design
+    rope length).
+    """
+
+    def __init__(self, shaper: str = "zv", v_max: float = 1.2, design_rope_length: float | None = None, **kw):
+        # accel_time: a placeholder that passes ShapedController's rate check; tau is chosen per plan.
+        super().__init__(shaper, v_max=v_max, accel_time=1e9, design_rope_length=design_rope_length, **kw)
+        self.accel_time = self.decel_time = None
+        suffix = "" if design_rope_length is None else f"_{self.design_rope_length:g}m"
+        self.name = f"{shaper}_fast{suffix}"
+
+    def ramp_time(self, rope_length: float) -> float:
+        """tau [s]: the base trapezoid's ramp time for a rope of ``rope_length`` [m]."""
+        amps, times = self.shaper_impulses(rope_length)
+        return fastest_shaped_ramp_time(amps, times, self.v_max, self.max_acceleration)
+
+    def _make_plan(self, distance: float, rope_length: float, start: float = 0.0):
+        amps, times = self.shaper_impulses(rope_length)
+        tau = fastest_shaped_ramp_time(amps, times, self.v_max, self.max_acceleration)
+        base = TrapezoidalProfile(start=start, end=start + distance, v_max=self.v_max, accel_time=tau,
+                                  decel_time=tau)
+        return ShapedProfile(base, amps, times)
+
+
 def paper_profiles(**kw) -> dict:
     """The paper's three trolley speed patterns (Figure 4): 0.4, 0.8 and 1.2 m/s, 5 s acceleration and
     deceleration, as {name: TrapezoidController}."""
@@ -389,13 +448,14 @@ class LQRController(Controller):
 # ---------------------------------------------------------------------------------------------------------------
 #: The baselines evaluate.py runs, in its table order.
 BASELINE_NAMES = ("trapezoid_0.4", "trapezoid_0.8", "trapezoid_1.2", "zv", "zvd", "ei", "zv_5.7m", "zvd_5.7m",
-                  "ei_5.7m", "lqr")
+                  "ei_5.7m", "zv_fast", "zvd_fast", "lqr")
 
 
 def baseline_controllers(names=None, **kw) -> dict:
     """{name: controller} for the baselines ``names`` (default :data:`BASELINE_NAMES`): the paper's three
     trapezoids, ZV/ZVD/EI on the 1.2 m/s, 5 s trapezoid told the true rope length (read from the observation)
-    and told the nominal 5.7 m (``*_5.7m``), and LQR.  ``kw``: the env limits (see :class:`Controller`)."""
+    and told the nominal 5.7 m (``*_5.7m``), ZV and ZVD on the shortest ramps they allow within a_max
+    (``*_fast``, :class:`FastShapedController`), and LQR.  ``kw``: the env limits (see :class:`Controller`)."""
     names = BASELINE_NAMES if names is None else tuple(names)
     out = {}
     for name in names:
@@ -408,6 +468,8 @@ def baseline_controllers(names=None, **kw) -> dict:
             ctrl = TrapezoidController(v_max=v, accel_time=5.0, **kw)
         elif name in SHAPERS:
             ctrl = ShapedController(name, v_max=1.2, accel_time=5.0, **kw)
+        elif name.endswith("_fast") and name[:-5] in SHAPERS:
+            ctrl = FastShapedController(name[:-5], v_max=1.2, **kw)
         elif name.split("_", 1)[0] in SHAPERS and name.endswith("m"):
             shaper, length = name.split("_", 1)
             try:
@@ -421,6 +483,6 @@ def baseline_controllers(names=None, **kw) -> dict:
             ctrl = ZeroController(**kw)
         else:
             raise ValueError(f"unknown controller {name!r}; known: {', '.join(BASELINE_NAMES)}, zero, "
-                             "trapezoid_<v>, <zv|zvd|ei>_<l>m")
+                             "trapezoid_<v>, <zv|zvd|ei>_<l>m, <zv|zvd|ei>_fast")
         out[name] = ctrl
     return out

@@ -6,9 +6,11 @@
     policy = load_policy("ppo")                       # the policy shipped in agents/policies/
     policy = load_policy("runs/ppo_20250101-120000")  # a train.py run folder (its final model)
     policy = load_policy("runs/ppo_x/best_model.zip") # a model file (its normalisation is found beside it)
-    action, state = policy.predict(obs)               # obs straight from gymnasium.make("LadleCrane-v0")
+    action, state = policy.predict(obs, state, episode_start)  # obs straight from gymnasium.make("LadleCrane-v0")
 
-The predictor applies the observation statistics of the ``VecNormalize`` wrapper the model was trained under
+A residual policy (trained under :class:`agents.residual.FeedforwardResidual`, like the shipped "ppo") adds its
+network's output to a feed-forward plan that travels in ``state``: pass the returned state back, and
+``state=None`` or ``episode_start=True`` at an episode's start.  The predictor applies the observation statistics of the ``VecNormalize`` wrapper the model was trained under
 (read from the saved ``.pkl``, frozen: no updates, no reward normalisation), and first :func:`fine_features` if
 the model was trained on them, so it takes raw observations.
 
@@ -41,8 +43,9 @@ import numpy as np
 __all__ = ["SHIPPED", "LearnedPolicy", "TargetMix", "fine_features", "load_policy", "policies_dir",
            "resolve_policy_files"]
 
-#: Names of the policies that ``load_policy`` looks for in ``agents/policies/``.
-SHIPPED = ("ppo", "sac")
+#: Names of the policies that ``load_policy`` looks for in ``agents/policies/``: "ppo" (the shipped PPO, a
+#: residual on the zv_fast feed-forward), "sac", and "ppo_direct" (PPO commanding the acceleration directly).
+SHIPPED = ("ppo", "sac", "ppo_direct")
 
 #: Env arguments that change what an action or an observation means or the physics; evaluation must use the
 #: same values as training.  Everything else in ``env_kwargs`` (reward weights, randomisation, tolerances,
@@ -94,7 +97,43 @@ def _read_metadata(zip_path: Path) -> dict[str, Any]:
                 raise ValueError(f"{cfg}: corrupt run config ({exc})") from exc
             if isinstance(data, dict) and "algo" in data:
                 return data
-    return {}
+    zoo = _read_rl_zoo3_metadata(zip_path.parent / zip_path.stem)
+    return zoo if zoo is not None else {}
+
+
+def _rl_zoo3_yaml(path: Path):
+    """rl-zoo3's config.yml / args.yml: an OrderedDict of [key, value] pairs, read without arbitrary objects."""
+    import yaml
+
+    class _Loader(yaml.SafeLoader):
+        pass
+
+    def _ordered(loader, node):
+        pairs = loader.construct_sequence(node.value[0], deep=True) if node.value else []
+        return {k: v for k, v in pairs}
+
+    _Loader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered)
+    try:
+        return yaml.load(path.read_text(), Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: corrupt rl-zoo3 run config ({exc})") from exc
+
+
+def _read_rl_zoo3_metadata(folder: Path) -> dict[str, Any] | None:
+    """Metadata of an rl-zoo3 run (``<run>/<env_id>/config.yml`` and ``args.yml`` beside ``<run>/<env_id>.zip``):
+    the hyperparameters (with their wrappers), env_kwargs, algo and env id; None if it is not one."""
+    cfg = folder / "config.yml"
+    if not cfg.is_file():
+        return None
+    hp = _rl_zoo3_yaml(cfg)
+    if not isinstance(hp, dict):
+        return None
+    args = _rl_zoo3_yaml(folder / "args.yml") if (folder / "args.yml").is_file() else {}
+    args = args if isinstance(args, dict) else {}
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    env_kwargs.update(args.get("env_kwargs") or {})
+    return {"algo": args.get("algo"), "env_id": args.get("env") or folder.name, "env_kwargs": env_kwargs,
+            "hyperparams": hp, "command": "rl_zoo3.train", "source": "rl-zoo3"}
 
 
 def resolve_policy_files(name_or_path: str | Path) -> tuple[Path, Path | None]:
@@ -181,15 +220,29 @@ class LearnedPolicy:
         self.dynamics_kwargs = {k: v for k, v in self.env_kwargs.items() if k in DYNAMICS_KEYS}
         self.observation_space = model.observation_space
         self.action_space = model.action_space
-        self.feature_kwargs = _feature_kwargs(self.metadata, model.observation_space.shape)
+        self.residual_kwargs = _residual_kwargs(self.metadata)
+        self.feature_kwargs = (None if self.residual_kwargs is not None
+                               else _feature_kwargs(self.metadata, model.observation_space.shape))
+        self.residual = None
+        if self.residual_kwargs is not None:
+            from .residual import ResidualPredictor
+
+            limits = {k: self.env_kwargs[k] for k in ("max_acceleration", "max_speed", "control_dt")
+                      if k in self.env_kwargs}
+            self.residual = ResidualPredictor(**self.residual_kwargs, **limits)
 
     def __repr__(self) -> str:
         return f"LearnedPolicy(algo={self.algo!r}, path='{self.path}', normalised={self._vn is not None})"
 
     def normalize_obs(self, obs) -> np.ndarray:
         """Raw observation(s) -> what the network was trained on: :func:`fine_features` if it was trained with
-        them, then the frozen VecNormalize statistics."""
+        them, then the frozen VecNormalize statistics.  For a residual policy the argument is already the
+        network's 17 inputs (:func:`agents.residual.residual_inputs`: they need the plan's state) and only the
+        statistics are applied."""
         obs = np.asarray(obs, dtype=np.float32)
+        if self.residual is not None and obs.shape[-1:] != self.observation_space.shape:
+            raise ValueError(f"LearnedPolicy.normalize_obs: a residual policy takes its {self.observation_space.shape} "
+                             f"network inputs here (agents.residual.residual_inputs), got shape {obs.shape}")
         if self.feature_kwargs is not None:
             obs = fine_features(obs, **self.feature_kwargs)
         if self._vn is None or not self._vn.norm_obs:
@@ -197,22 +250,49 @@ class LearnedPolicy:
         return self._vn.normalize_obs(obs)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        """Action(s) for raw observation(s) of shape (9,) or (n, 9); returns ``(action, state)``."""
-        return self.model.predict(self.normalize_obs(obs), state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
+        """Action(s) for raw observation(s) of shape (9,) or (n, 9); returns ``(action, state)``.
+
+        A residual policy (trained under :class:`agents.residual.FeedforwardResidual`) keeps its feed-forward
+        plan in ``state``: pass back the state it returned, and ``episode_start`` (or ``state=None``) at the
+        start of an episode, as SB3's ``evaluate_policy`` does."""
+        if self.residual is None:
+            return self.model.predict(self.normalize_obs(obs), state=state, episode_start=episode_start,
+                                      deterministic=deterministic)
+        o = np.asarray(obs, dtype=np.float64)
+        if o.shape[-1:] != (9,) or o.ndim not in (1, 2):
+            raise ValueError(f"LearnedPolicy.predict: obs must have shape (9,) or (n, 9), got {o.shape}")
+        u_ff, inputs, new_state = self.residual.inputs(o, state, episode_start)
+        u_rl, _ = self.model.predict(self.normalize_obs(inputs), deterministic=deterministic)
+        action = self.residual.action(u_ff, np.asarray(u_rl).reshape(-1)).astype(np.float32)
+        return (action.reshape(1) if o.ndim == 1 else action.reshape(-1, 1)), new_state
 
     def reset(self) -> None:
-        """Stateless: nothing to reset (present so evaluation loops can call it on every controller)."""
+        """Nothing to reset: any per-episode state travels in predict's ``state`` (present so evaluation
+        loops can call it on every controller)."""
+
+
+def _wrapper_kwargs(metadata: dict, key: str, suffix: str) -> dict | None:
+    """The arguments of the wrapper whose name ends with ``suffix`` in the recorded ``hyperparams[key]``
+    list (None if it is not there)."""
+    wrappers = (metadata.get("hyperparams") or {}).get(key) or []
+    for item in wrappers if isinstance(wrappers, list) else [wrappers]:
+        name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
+        if str(name).endswith(suffix):
+            return dict(kwargs or {})
+    return None
+
+
+def _residual_kwargs(metadata: dict) -> dict | None:
+    """The FeedforwardResidual arguments a model was trained with (None: it commands the crane directly)."""
+    return _wrapper_kwargs(metadata, "env_wrapper", "FeedforwardResidual")
 
 
 def _feature_kwargs(metadata: dict, obs_shape) -> dict | None:
     """The FineFeatures arguments a model was trained with (from its recorded vec_env_wrapper list), {} for a
     13-entry model without that record, None for a model on the raw 9 observations."""
-    wrappers = (metadata.get("hyperparams") or {}).get("vec_env_wrapper") or []
-    for item in wrappers if isinstance(wrappers, list) else [wrappers]:
-        name, kwargs = (item, {}) if isinstance(item, str) else next(iter(item.items()))
-        if str(name).endswith("FineFeatures"):
-            return dict(kwargs or {})
+    found = _wrapper_kwargs(metadata, "vec_env_wrapper", "FineFeatures")
+    if found is not None:
+        return found
     if tuple(obs_shape) == (13,):
         return {}
     return None
@@ -404,6 +484,14 @@ def _settle_shaping_class():
           delivery test, every step rather than once).  Without it the policies crept up on the target: the
           dense prices alone make a slow exponential approach nearly as good as a quick stop.
 
+        * ``swing_speed_scale`` (default None: the swing is priced at every speed) limits the swing price to a
+          trolley at (or near) rest: it is multiplied by exp(-|v| / swing_speed_scale).  For a residual policy
+          on a time-optimal feed-forward (:mod:`agents.residual`), whose bang-coast-bang ramps swing the payload
+          freely between their pulses on purpose, a price at every speed makes a slower, gentler move as good
+          as the fast one; a stopped trolley still pays for what the evaluation measures, the swing left after
+          the stop, wherever it stops (a price gated on the distance to the target instead taught the policy to
+          stop short of the target, where its swing was free).
+
         Everything is read from ``info`` (dt from ``info["time"]``), so it wraps any LadleCrane VecEnv (Dummy,
         Subproc, batched with full infos) and works in rl-zoo3 as ``vec_env_wrapper``.  The term is reported as
         ``info["reward_settle"]`` and added to the Monitor's episode return (``info["episode"]["r"]``), so that
@@ -413,8 +501,13 @@ def _settle_shaping_class():
 
         def __init__(self, venv, arrive_weight: float = 1.0, swing_weight: float = 0.1,
                      distance_scale: float = 2.0, position_scale: float = 0.2, swing_scale: float = 0.002,
-                     settle_bonus: float = 2.0, settle_tolerance: float = 0.02, gravity: float = 9.81):
+                     settle_bonus: float = 2.0, settle_tolerance: float = 0.02, gravity: float = 9.81,
+                     swing_speed_scale: float | None = None):
             super().__init__(venv)
+            if swing_speed_scale is not None and not (math.isfinite(swing_speed_scale) and swing_speed_scale > 0):
+                raise ValueError(f"SettleShaping.swing_speed_scale = {swing_speed_scale!r} must be a finite number "
+                                 "> 0 [m/s] or None")
+            self.swing_speed_scale = None if swing_speed_scale is None else float(swing_speed_scale)
             for name, value in (("arrive_weight", arrive_weight), ("swing_weight", swing_weight),
                                 ("settle_bonus", settle_bonus)):
                 if not (math.isfinite(value) and value >= 0):
@@ -445,9 +538,11 @@ def _settle_shaping_class():
             tol = self.settle_tolerance
             settled = (err <= tol and abs(info["trolley_velocity"]) <= tol and abs(lp * math.sin(th)) <= tol
                        and abs(lp * thd * math.cos(th)) <= tol)
+            gate = (1.0 if self.swing_speed_scale is None
+                    else math.exp(-abs(info["trolley_velocity"]) / self.swing_speed_scale))
             return dt * (self.settle_bonus * settled
                          - self.arrive_weight * (err / self.distance_scale + 1.0 - math.exp(-err / self.position_scale))
-                         - self.swing_weight * 2.0 * (math.sqrt(1.0 + amp / self.swing_scale) - 1.0))
+                         - gate * self.swing_weight * 2.0 * (math.sqrt(1.0 + amp / self.swing_scale) - 1.0))
 
         def reset(self):
             self._prev_time[:] = 0.0

@@ -19,7 +19,9 @@ __all__ = [
     "StationaryProfile",
     "TrapezoidalProfile",
     "ei_shaper",
+    "fastest_shaped_ramp_time",
     "residual_vibration",
+    "shaped_peak_fraction",
     "zv_shaper",
     "zvd_shaper",
 ]
@@ -217,6 +219,36 @@ def ei_shaper(omega: float, zeta: float = 0.0, vtol: float = 0.05):
 
 
 SHAPERS = {"zv": zv_shaper, "zvd": zvd_shaper, "ei": ei_shaper}
+
+
+def shaped_peak_fraction(amplitudes, times, ramp_time: float) -> float:
+    """Peak of sum_k A_k 1[t_k <= t < t_k + ramp_time] over t: the largest fraction of a constant-rate ramp of
+    length ``ramp_time`` [s] that the shaper's overlapping copies add up to (1 for any shaper if the ramp is
+    longer than the shaper, its largest amplitude if the ramp is shorter than every impulse spacing)."""
+    amps = np.asarray(amplitudes, dtype=float)
+    ts = np.asarray(times, dtype=float)
+    if not ramp_time > 0:
+        raise ValueError(f"shaped_peak_fraction: ramp_time = {ramp_time!r} must be > 0 s")
+    return float(max(amps[(ts <= ti) & (ts > ti - ramp_time)].sum() for ti in ts))
+
+
+def fastest_shaped_ramp_time(amplitudes, times, v_max: float, a_max: float) -> float:
+    """The shortest ramp time tau [s] (rest to ``v_max``) whose shaped acceleration stays within ``a_max``.
+
+    A ramp at v_max / tau convolved with the shaper accelerates at (v_max / tau) * shaped_peak_fraction(tau)
+    at most.  With every impulse spacing longer than tau the copies do not overlap and the ramp can be
+    1 / max A_k times steeper than a_max (twice as steep for ZV): the shaper then costs less time than on a
+    ramp at a_max.  The answer is one of the candidates tau_s = v_max s / a_max, s a sum of consecutive
+    amplitudes; the smallest feasible one is returned."""
+    amps = np.asarray(amplitudes, dtype=float)
+    if not (v_max > 0 and a_max > 0 and math.isfinite(v_max) and math.isfinite(a_max)):
+        raise ValueError(f"fastest_shaped_ramp_time: v_max = {v_max!r} and a_max = {a_max!r} must be > 0")
+    sums = {float(amps[i:j].sum()) for i in range(amps.size) for j in range(i + 1, amps.size + 1)}
+    for s in sorted(sums):
+        tau = v_max * s / a_max
+        if shaped_peak_fraction(amps, times, tau) <= s * (1.0 + 1e-12):
+            return tau
+    return v_max / a_max  # pragma: no cover - s = 1 (all impulses) is always feasible
 
 
 def residual_vibration(amplitudes, times, omega: float, zeta: float = 0.0) -> float:

@@ -218,3 +218,42 @@ def test_controllers_run_inside_sb3_evaluate_policy():
                                        return_episode_rewards=True)
     # The ZV-shaped 1.2 m/s move ends with the payload settled at the target (terminated, not truncated).
     assert lengths[0] < 300 and np.isfinite(rewards[0])
+
+
+# --- FastShapedController (the shortest shaped ramps within a_max) ------------------------------------------
+def test_fastest_shaped_ramp_is_twice_as_steep_for_zv_when_its_impulses_do_not_overlap():
+    from crane_env.profiles import fastest_shaped_ramp_time, shaped_peak_fraction, zv_shaper, zvd_shaper
+
+    omega = math.sqrt(9.81 / 5.7)  # half period 2.39 s > 1.2 s: the two copies of a 1.2 s ramp never overlap
+    amps, times = zv_shaper(omega)
+    assert shaped_peak_fraction(amps, times, 1.2) == pytest.approx(0.5)
+    assert shaped_peak_fraction(amps, times, 3.0) == pytest.approx(1.0)  # overlapping copies add up
+    assert fastest_shaped_ramp_time(amps, times, 1.2, 0.5) == pytest.approx(1.2)
+    # ZVD (1/4, 1/2, 1/4): the largest amplitude sets the steepest ramp, 1.2 / 0.5 * 0.5 = 1.2 s
+    amps, times = zvd_shaper(omega)
+    assert fastest_shaped_ramp_time(amps, times, 1.2, 0.5) == pytest.approx(1.2)
+    # A 1 m rope: half period 1.0 s < 1.2 s, the copies of a 1.2 s ramp overlap; no speed-up is possible
+    amps, times = zv_shaper(math.sqrt(9.81 / 1.0))
+    assert fastest_shaped_ramp_time(amps, times, 1.2, 0.5) == pytest.approx(2.4)
+
+
+@pytest.mark.parametrize("rope_length", [3.0, 5.7, 12.0])
+def test_fast_zv_is_faster_than_zv_within_a_max_and_leaves_as_little_swing(rope_length):
+    from agents.controllers import FastShapedController
+
+    env_kw = dict(control_dt=0.1, physics_dt=0.005, horizon=45.0)
+    scen = dict(NOMINAL, rope_length=rope_length)
+    fast_ctrl = FastShapedController("zv")
+    fast, _ = run_episode(fast_ctrl, scen, **env_kw)
+    slow, _ = run_episode(ShapedController("zv"), scen, **env_kw)
+    trap, _ = run_episode(TrapezoidController(1.2, 5.0), scen, **env_kw)
+    m_fast, m_slow, m_trap = (episode_metrics(h) for h in (fast, slow, trap))
+    # never beyond the env's limits (the env would clip; the plan itself stays within them)
+    assert np.max(np.abs(fast.trolley_acceleration)) <= 0.5 + 1e-9
+    assert np.max(np.abs(fast.trolley_velocity)) <= 1.2 + 1e-9
+    assert m_fast["final_position_error"] < 0.005
+    assert m_fast["transfer_time"] < m_slow["transfer_time"] - 1.0
+    assert m_fast["transfer_time"] < m_trap["transfer_time"] + 0.2  # 22.7 / 23.4 / 24.4 s vs 24.6 s
+    assert m_fast["residual_swing"] < 0.1 * m_trap["residual_swing"]
+    assert fast_ctrl.name == "zv_fast"
+    assert fast_ctrl.ramp_time(rope_length) == pytest.approx(1.2)

@@ -19,6 +19,7 @@ from agents.learned import fine_features, load_policy, policies_dir, resolve_pol
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_PPO = ROOT / "agents" / "policies" / "ppo.zip"
+SHIPPED_DIRECT = ROOT / "agents" / "policies" / "ppo_direct.zip"
 
 
 def test_import_agents_and_learned_module_do_not_import_torch():
@@ -88,16 +89,40 @@ def test_corrupt_vecnormalize_pkl_raises_value_error_naming_it(shipped_copy, tmp
 def test_vecnormalize_is_found_beside_the_model_and_applied(shipped_copy):
     zip_path, pkl = resolve_policy_files(shipped_copy / "ppo.zip")
     assert pkl == shipped_copy / "ppo_vecnormalize.pkl"
-    policy = load_policy(shipped_copy / "ppo.zip")
+    # the direct policy: raw observation -> fine features -> statistics -> network
+    policy = load_policy("ppo_direct")
+    assert policy.residual is None and policy.path.samefile(SHIPPED_DIRECT)
     env = gym.make("LadleCrane-v0")
     obs, _ = env.reset(seed=0)
     norm = policy.normalize_obs(obs)
-    assert norm.dtype == np.float32 and norm.shape == policy.observation_space.shape
+    assert norm.dtype == np.float32 and norm.shape == policy.observation_space.shape == (13,)
     assert not np.allclose(norm[:9], obs)  # the statistics really are applied
     # The prediction is the network's on the normalised observation, not on the raw one.
-    a_policy, _ = policy.predict(obs)
+    a_policy, state = policy.predict(obs)
     a_net, _ = policy.model.predict(norm, deterministic=True)
     np.testing.assert_array_equal(a_policy, a_net)
+    assert state is None
+
+
+def test_residual_policy_adds_its_network_output_to_the_feedforward(shipped_copy):
+    from agents.residual import ResidualPredictor
+
+    policy = load_policy(shipped_copy / "ppo.zip")
+    assert policy.residual is not None and policy.observation_space.shape == (17,)
+    with pytest.raises(ValueError, match="network inputs"):
+        policy.normalize_obs(np.zeros(9, np.float32))
+    env = gym.make("LadleCrane-v0", rope_length_range=(3.0, 12.0), initial_swing_range=(-0.05, 0.05))
+    obs, _ = env.reset(seed=4)
+    ref = ResidualPredictor(**policy.residual_kwargs)
+    state = None
+    for k in range(30):
+        action, new_state = policy.predict(obs, state, episode_start=np.array([k == 0]))
+        u_ff, inputs, ref_state = ref.inputs(obs, state, np.array([k == 0]))
+        np.testing.assert_array_equal(new_state, ref_state)
+        u_rl, _ = policy.model.predict(policy._vn.normalize_obs(inputs), deterministic=True)
+        np.testing.assert_allclose(action, ref.action(u_ff, u_rl.reshape(-1)), rtol=0, atol=1e-7)
+        state = new_state
+        obs, *_ = env.step(action)
 
 
 def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
@@ -117,9 +142,10 @@ def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
     obs, info = env.reset(seed=0)
     target = info["target"]
     positions, swings = [], []
-    for _ in range(900):
-        action, state = policy.predict(obs, deterministic=True)
-        assert state is None
+    state = None
+    for k in range(900):
+        action, state = policy.predict(obs, state, episode_start=np.array([k == 0]), deterministic=True)
+        assert state.shape == (1, 3)  # the feed-forward's plan: [steps, planned distance, rope length]
         assert action.shape == (1,) and np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1.0)
         obs, _, terminated, truncated, info = env.step(action)
         positions.append(info["trolley_position"])
@@ -127,12 +153,28 @@ def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
         if terminated or truncated:
             break
     assert len(positions) == 900
-    # It delivers the ladle and leaves at least 5 times less residual swing (RMS over the last 5 s) than the
-    # paper's 1.2 m/s trapezoid, 0.2845 deg on this move (evaluate.py; docs/training.md).  (It is slower than the
-    # trapezoid: see docs/training.md.)
+    # The targets, at the env's default physics step (evaluate.py measures them at 0.002 s): at least
+    # 5 times less residual swing (RMS over the last 5 s) than the paper's 1.2 m/s trapezoid (0.2845 deg), and
+    # within 0.02 m of the target for good no later than the trapezoid (24.59 s).
+    positions = np.array(positions)
     assert abs(positions[-1] - target) < 0.02
     residual = math.degrees(math.sqrt(np.mean(np.square(swings[-50:]))))
     assert residual < 0.2845 / 5
+    outside = np.flatnonzero(np.abs(positions - target) > 0.02)
+    transfer = 0.1 * (outside[-1] + 2) if outside.size else 0.1
+    assert transfer <= 24.59, transfer
+
+
+def test_direct_ppo_is_shipped_beside_it_for_comparison():
+    policy = load_policy("ppo_direct")
+    assert policy.residual is None and policy.feature_kwargs is not None
+    meta = json.loads(SHIPPED_DIRECT.with_suffix(".json").read_text())
+    assert meta["name"] == "ppo_direct" and "ppo_direct.yml" in meta["hyperparams_file"]
+    env = gym.make("LadleCrane-v0", terminate_on_delivery=False)
+    obs, info = env.reset(seed=0)
+    for _ in range(900):
+        obs, _, _, truncated, info = env.step(policy.predict(obs)[0])
+    assert truncated and abs(info["trolley_position"] - info["target"]) < 0.02
 
 
 def test_predict_accepts_a_batch_of_observations():
@@ -178,6 +220,21 @@ def test_settle_shaping_adds_its_documented_term():
         assert r1[0] == pytest.approx(r0[0] + expected, rel=1e-5, abs=1e-6)
         swing_terms.append(0.3 * 2 * (math.sqrt(1 + amp / 0.02) - 1))
     assert max(swing_terms) > 1e-3  # the swing part was exercised, not only the position part
+
+
+def test_settle_shaping_swing_speed_scale_prices_swing_only_near_rest():
+    from agents.learned import SettleShaping
+
+    everywhere = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0)
+    at_rest = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0, swing_speed_scale=0.1)
+    info = {"rope_length": 5.7, "swing_angle": 0.02, "swing_rate": 0.0, "trolley_acceleration": 0.0,
+            "trolley_position": 20.0, "target": 26.25}
+    for v in (0.0, -0.05, 0.6):
+        info["trolley_velocity"] = v
+        assert at_rest.shaping(info, 0.1) == pytest.approx(math.exp(-abs(v) / 0.1) * everywhere.shaping(info, 0.1))
+    assert everywhere.shaping(info, 0.1) < 0.0
+    with pytest.raises(ValueError, match="swing_speed_scale"):
+        SettleShaping(_dummy_vec(), swing_speed_scale=0.0)
 
 
 def test_settle_shaping_rejects_bad_weights():

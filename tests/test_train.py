@@ -149,16 +149,28 @@ def test_load_policy_on_the_run_folder_predicts_what_the_trained_model_does_on_r
     vn = model.get_vec_normalize_env()
     assert vn is not None
     obs = _raw_obs()
-    # The recipe trains on fine_features (FineFeatures wrapper) then VecNormalize.
-    expected, _ = model.predict(vn.normalize_obs(fine_features(obs)), deterministic=True)
+    # The recipe is a residual on the zv_fast feed-forward (FeedforwardResidual): the network sees the raw
+    # observation, fine_features and the plan's features, normalised by VecNormalize, and its output is added
+    # to the feed-forward's command.
+    from agents.residual import ResidualPredictor
+
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    (res_kwargs,) = [next(iter(w.values())) for w in cfg["hyperparams"]["env_wrapper"]
+                     if isinstance(w, dict) and "agents.residual.FeedforwardResidual" in w]
+    assert res_kwargs["feedforward"] == "zv_fast"
+    ref = ResidualPredictor(**res_kwargs)
+    u_ff, inputs, _ = ref.inputs(obs, None, None)
+    u_rl, _ = model.predict(vn.normalize_obs(inputs), deterministic=True)
+    expected = ref.action(u_ff, u_rl.reshape(-1)).astype(np.float32).reshape(-1, 1)
     policy = load_policy(run)
     assert policy.algo == "ppo" and policy.path == run / "model.zip"
     assert policy.env_kwargs["episode_time_limit"] == 8.0
-    got, _ = policy.predict(obs)
+    got, state = policy.predict(obs)
     np.testing.assert_array_equal(got, expected)
+    assert state.shape == (obs.shape[0], 3)
     # ... and not what the network does without the normalisation (the statistics matter).
-    raw, _ = model.predict(fine_features(obs), deterministic=True)
-    assert not np.allclose(raw, expected)
+    raw, _ = model.predict(inputs, deterministic=True)
+    assert not np.allclose(raw, u_rl)
     # The checkpoint at the end of training is the same model.
     ck, _ = load_policy(run / "checkpoints" / "model_256_steps.zip").predict(obs)
     np.testing.assert_array_equal(ck, expected)
@@ -198,7 +210,11 @@ def test_the_seed_fixes_the_run(ppo_run, tmp_path):
     other = tmp_path / "other_seed"
     assert train.main(["--algo", "ppo", "--timesteps", "256", "--n-envs", "2", "--seed", "4", "--run-dir", str(other),
                        "--eval-freq", "0", "--checkpoint-freq", "0", *COMMON, *PPO_FAST, *SHORT_EPISODES]) == 0
-    assert not np.array_equal(load_policy(other).predict(obs)[0], load_policy(run).predict(obs)[0])
+    # (compare the networks: the composed actions saturate at a_max where the feed-forward commands it)
+    probe = np.random.default_rng(0).normal(size=(16, load_policy(run).observation_space.shape[0]))
+    probe = probe.astype(np.float32)
+    assert not np.array_equal(load_policy(other).model.predict(probe, deterministic=True)[0],
+                              load_policy(run).model.predict(probe, deterministic=True)[0])
 
 
 def test_resume_refuses_to_change_the_recipe(ppo_run):
@@ -258,7 +274,10 @@ def test_short_training_runs_for_each_algorithm_and_vec_env(tmp_path, algo, vec)
         assert model.replay_buffer.size() == 256
         assert (run / "checkpoints" / "replay_buffer.pkl").is_file()
     obs = _raw_obs(1, 10)
-    expected, _ = model.predict(model.get_vec_normalize_env().normalize_obs(fine_features(obs)), deterministic=True)
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    fine = "FineFeatures" in str(cfg["hyperparams"].get("vec_env_wrapper"))
+    net_in = fine_features(obs) if fine else obs
+    expected, _ = model.predict(model.get_vec_normalize_env().normalize_obs(net_in), deterministic=True)
     policy = load_policy(run)
     assert policy.algo == algo
     np.testing.assert_allclose(policy.predict(obs)[0], expected, rtol=0, atol=1e-6)
@@ -314,7 +333,9 @@ def test_rl_zoo3_trains_with_the_project_hyperparameter_file(tmp_path):
     run = tmp_path / "logs" / "ppo" / "LadleCrane-v0_1"
     assert (run / "LadleCrane-v0.zip").is_file()
     assert (run / "LadleCrane-v0" / "vecnormalize.pkl").is_file()
-    policy = load_policy(run)  # an rl-zoo3 run folder loads too
+    policy = load_policy(run)  # an rl-zoo3 run folder loads too, with its recipe read from its config.yml
     assert policy.algo == "ppo"
+    assert policy.residual is not None and policy.residual_kwargs["feedforward"] == "zv_fast"
+    assert policy.env_kwargs["episode_time_limit"] == 40.0
     action, _ = policy.predict(_raw_obs(1, 2))
     assert action.shape == (2, 1)

@@ -2,14 +2,17 @@
 # Read by train.py (python train.py --algo ppo) and by rl-zoo3:
 #   python -m rl_zoo3.train --algo ppo --env LadleCrane-v0 --gym-packages crane_env \
 #       --conf-file agents/hyperparams/ppo.yml
-# The LadleCrane-v0 section is the recipe of the shipped policy (agents/policies/ppo.json:
-#   python train.py --algo ppo --seed 1 --name ppo_seed1
-#   python train.py --export runs/ppo_seed1 --export-name ppo --export-model best
-# ); docs/training.md explains every choice.  Training episodes are randomised (rope 3-12 m, payload mass, target,
-# initial swing: crane_env.RANDOMIZED_KWARGS), a quarter of them ending at the rail end like the nominal move
-# (TargetMix), and run to a fixed 40 s horizon without stopping on delivery, so the policy also learns to hold the
-# payload still after arriving.  FineFeatures adds observation features that resolve centimetres; SettleShaping
-# prices distance to the target and the payload's free swing (down to millimetres) and pays for being settled.
+# The LadleCrane-v0 section is the recipe of the shipped policy (agents/policies/ppo.json records the exact
+# train.py and export commands); docs/training.md explains every choice.  The policy is a residual on a
+# feed-forward move (agents.residual.FeedforwardResidual): the ZV-shaped trapezoid on the shortest ramps within
+# a_max ("zv_fast") is planned at episode start, and the network adds up to +-a_max to its command, at a price on
+# the correction (residual_penalty).
+# Training episodes are randomised (rope 3-12 m, payload mass, target, initial swing: crane_env.RANDOMIZED_KWARGS),
+# a quarter of them ending at the rail end like the nominal move (TargetMix), and run to a fixed 40 s horizon
+# without stopping on delivery, so the policy also learns to hold the payload still after arriving.
+# SettleShaping prices distance to the target and the payload's free swing (down to millimetres) and pays for
+# being settled.  agents/hyperparams/ppo_direct.yml is the recipe of the policy that commands the acceleration
+# directly (agents/policies/ppo_direct.zip), kept for comparison.
 LadleCrane-v0: &ladlecrane
   n_envs: 16
   n_timesteps: !!float 3e6
@@ -37,20 +40,19 @@ LadleCrane-v0: &ladlecrane
   env_wrapper:
     - agents.learned.TargetMix:
         p_rail_end: 0.25
+    - agents.residual.FeedforwardResidual:
+        feedforward: zv_fast
+        residual_scale: 1.0
+        residual_penalty: 5.0
   vec_env_wrapper:
-    - agents.learned.FineFeatures:
-        position_scale: 0.25
-        speed_scale: 0.1
-        offset_scale: 0.02
-        offset_rate_scale: 0.02
     - agents.learned.SettleShaping:
         arrive_weight: 1.0
-        swing_weight: 0.1
+        swing_weight: 0.03
         distance_scale: 2.0
         position_scale: 0.2
         swing_scale: 0.002
-        settle_bonus: 2.0
-        settle_tolerance: 0.02
+        settle_bonus: 3.0
+        settle_tolerance: 0.01
 
 # The randomised registration gets the same recipe (its ranges are the same as the env_kwargs above).
 LadleCraneRandom-v0:
