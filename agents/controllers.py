@@ -37,6 +37,7 @@ __all__ = [
     "FastShapedController",
     "LQRController",
     "ShapedController",
+    "TrackingLQRController",
     "TrapezoidController",
     "ZeroController",
     "baseline_controllers",
@@ -65,6 +66,14 @@ def _positive(owner: str, name: str, value) -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{owner}.{name} = {value!r} must be a finite number > 0")
     return value
+
+
+def _per_instance_cache(owner, key: str, fn, maxsize: int = 256):
+    """An ``lru_cache`` of ``fn`` kept on ``owner`` under ``key`` (made on first use)."""
+    cache = owner.__dict__.get(key)
+    if cache is None:
+        cache = owner.__dict__[key] = lru_cache(maxsize=maxsize)(fn)
+    return cache
 
 
 class Controller:
@@ -170,7 +179,7 @@ class _OpenLoopProfileController(Controller):
         """(positions, velocities) of the plan for ``distance`` [m] and ``rope_length`` [m] at the control
         instants t_k = k dt, k = 0 .. K (K dt past the plan's end; beyond it the plan rests at its end).
         Cached: the open-loop step and :mod:`agents.residual` read these tables."""
-        return self._cached_table(float(distance), float(rope_length))
+        return _per_instance_cache(self, "_table_cache", self._make_table)(float(distance), float(rope_length))
 
     def _make_table(self, distance: float, rope_length: float):
         profile = self._plan(distance, rope_length)
@@ -181,22 +190,19 @@ class _OpenLoopProfileController(Controller):
         vel.flags.writeable = False
         return pos, vel
 
-    @property
-    def _cached_table(self):
-        cache = self.__dict__.get("_table_cache")
-        if cache is None:
-            cache = self.__dict__["_table_cache"] = lru_cache(maxsize=256)(self._make_table)
-        return cache
+    def _start_plans(self, d: dict, state, starts) -> None:
+        """Rows of ``state`` that start an episode: step 0, the observed distance, the design rope length."""
+        for i in np.flatnonzero(starts):
+            state[i, 0] = 0.0
+            state[i, 1] = d["target_error"][i]
+            state[i, 2] = self._design_rope_length(float(d["rope_length"][i]))
 
     def _act(self, obs, state, starts):
         d = decode_observation(obs, self.max_speed)
+        self._start_plans(d, state, starts)
         out = np.empty(obs.shape[0])
         dt = self.control_dt
         for i in range(obs.shape[0]):
-            if starts[i]:
-                state[i, 0] = 0.0
-                state[i, 1] = d["target_error"][i]
-                state[i, 2] = self._design_rope_length(float(d["rope_length"][i]))
             k = state[i, 0]
             _, vel = self.plan_table(float(state[i, 1]), float(state[i, 2]))
             j = min(int(k), vel.size - 2)
@@ -445,17 +451,86 @@ class LQRController(Controller):
         return out
 
 
+class TrackingLQRController(FastShapedController):
+    """Two-degree-of-freedom control: the ``zv_fast`` plan as feed-forward, LQR on the deviation from it.
+
+    The classical rival of the shipped residual PPO policy, with the same structure (a planned move plus
+    feedback).  At episode start it plans the :class:`FastShapedController` move and propagates it through the
+    linearised trolley + pendulum of :class:`LQRController` under the zero-order hold, which gives the planned
+    state s_plan,k = [e, v, theta, theta'] at every control instant (the swing the plan itself causes between
+    its pulses included).  The command is
+
+        a_k = a_plan,k - K (s_k - s_plan,k)
+
+    with K the LQR gain for the observed rope length (same weights as ``LQRController``), saturated to
+    [-a_max, a_max] and cut so that |v + a dt| <= v_max.  After the plan ends it is LQR regulation at the target.
+
+    Args:
+        shaper: the feed-forward's shaper ("zv" by default: ``zv_fast_lqr``).
+        lqr: the :class:`LQRController` whose model and gains are used (default weights if None).
+        Others as :class:`FastShapedController`.
+    """
+
+    def __init__(self, shaper: str = "zv", v_max: float = 1.2, *, lqr: "LQRController | None" = None, **kw):
+        super().__init__(shaper, v_max=v_max, **kw)
+        limits = dict(max_acceleration=self.max_acceleration, max_speed=self.max_speed, control_dt=self.control_dt)
+        self.lqr = LQRController(**limits) if lqr is None else lqr
+        self.name = f"{shaper}_fast_lqr"
+
+    def planned_states(self, distance: float, rope_length: float):
+        """(accelerations a_plan,k [m/s^2] (K,), planned states s_plan,k (K + 1, 4)) of the linearised model
+        driven by the plan from rest: s = [x - target, v, theta, theta']."""
+        return _per_instance_cache(self, "_states_cache", self._make_states)(float(distance), float(rope_length))
+
+    def _make_states(self, distance: float, rope_length: float):
+        pos, vel = self.plan_table(distance, rope_length)
+        acc = np.diff(vel) / self.control_dt
+        ad, bd = self.lqr.discrete_model(rope_length)
+        states = np.empty((pos.size, 4))
+        states[0] = [pos[0] - distance, vel[0], 0.0, 0.0]
+        for k in range(acc.size):
+            states[k + 1] = ad @ states[k] + bd[:, 0] * acc[k]
+        states[:, 0] = pos - distance  # the exact positions of the plan (the propagation agrees to rounding)
+        acc.flags.writeable = False
+        states.flags.writeable = False
+        return acc, states
+
+    def _act(self, obs, state, starts):
+        d = decode_observation(obs, self.max_speed)
+        self._start_plans(d, state, starts)
+        out = np.empty(obs.shape[0])
+        vmax, dt = self.max_speed, self.control_dt
+        for i in range(obs.shape[0]):
+            k = int(state[i, 0])
+            acc, plan = self.planned_states(float(state[i, 1]), float(state[i, 2]))
+            j = min(k, acc.size)
+            a_ff = acc[j] if j < acc.size else 0.0
+            ref = plan[min(j, plan.shape[0] - 1)]
+            if j >= acc.size:  # past the plan: regulate about the target at rest
+                ref = np.zeros(4)
+            gain = self.lqr.gain(float(d["rope_length"][i]))
+            v = float(d["trolley_velocity"][i])
+            s_obs = np.array([-d["target_error"][i], v, d["swing_angle"][i], d["swing_rate"][i]])
+            u = a_ff - float(gain @ (s_obs - ref))
+            u = min(max(u, -self.max_acceleration), self.max_acceleration)
+            u = min(max(u, (-vmax - v) / dt), (vmax - v) / dt)
+            out[i] = u / self.max_acceleration
+            state[i, 0] = k + 1.0
+        return out
+
+
 # ---------------------------------------------------------------------------------------------------------------
 #: The baselines evaluate.py runs, in its table order.
 BASELINE_NAMES = ("trapezoid_0.4", "trapezoid_0.8", "trapezoid_1.2", "zv", "zvd", "ei", "zv_5.7m", "zvd_5.7m",
-                  "ei_5.7m", "zv_fast", "zvd_fast", "lqr")
+                  "ei_5.7m", "zv_fast", "zvd_fast", "lqr", "zv_fast_lqr")
 
 
 def baseline_controllers(names=None, **kw) -> dict:
     """{name: controller} for the baselines ``names`` (default :data:`BASELINE_NAMES`): the paper's three
     trapezoids, ZV/ZVD/EI on the 1.2 m/s, 5 s trapezoid told the true rope length (read from the observation)
     and told the nominal 5.7 m (``*_5.7m``), ZV and ZVD on the shortest ramps they allow within a_max
-    (``*_fast``, :class:`FastShapedController`), and LQR.  ``kw``: the env limits (see :class:`Controller`)."""
+    (``*_fast``, :class:`FastShapedController`), LQR, and LQR tracking the ZV one (``zv_fast_lqr``,
+    :class:`TrackingLQRController`).  ``kw``: the env limits (see :class:`Controller`)."""
     names = BASELINE_NAMES if names is None else tuple(names)
     out = {}
     for name in names:
@@ -470,6 +545,8 @@ def baseline_controllers(names=None, **kw) -> dict:
             ctrl = ShapedController(name, v_max=1.2, accel_time=5.0, **kw)
         elif name.endswith("_fast") and name[:-5] in SHAPERS:
             ctrl = FastShapedController(name[:-5], v_max=1.2, **kw)
+        elif name.endswith("_fast_lqr") and name[:-9] in SHAPERS:
+            ctrl = TrackingLQRController(name[:-9], v_max=1.2, **kw)
         elif name.split("_", 1)[0] in SHAPERS and name.endswith("m"):
             shaper, length = name.split("_", 1)
             try:
@@ -483,6 +560,6 @@ def baseline_controllers(names=None, **kw) -> dict:
             ctrl = ZeroController(**kw)
         else:
             raise ValueError(f"unknown controller {name!r}; known: {', '.join(BASELINE_NAMES)}, zero, "
-                             "trapezoid_<v>, <zv|zvd|ei>_<l>m, <zv|zvd|ei>_fast")
+                             "trapezoid_<v>, <zv|zvd|ei>_<l>m, <zv|zvd|ei>_fast, <zv|zvd|ei>_fast_lqr")
         out[name] = ctrl
     return out

@@ -257,3 +257,25 @@ def test_fast_zv_is_faster_than_zv_within_a_max_and_leaves_as_little_swing(rope_
     assert m_fast["residual_swing"] < 0.1 * m_trap["residual_swing"]
     assert fast_ctrl.name == "zv_fast"
     assert fast_ctrl.ramp_time(rope_length) == pytest.approx(1.2)
+
+
+def test_tracking_lqr_keeps_the_fast_plan_and_removes_an_initial_swing_the_plan_cannot():
+    from agents.controllers import FastShapedController, TrackingLQRController
+
+    env_kw = dict(control_dt=0.1, physics_dt=0.01, horizon=45.0)
+    scen = dict(NOMINAL, rope_length=8.0, target=20.0, initial_swing_angle=0.04)
+    m_track, m_plan, m_lqr = (episode_metrics(run_episode(c, scen, **env_kw)[0])
+                              for c in (TrackingLQRController("zv"), FastShapedController("zv"), LQRController()))
+    assert m_plan["residual_swing"] > 1.0  # open loop: the initial 2.3 deg swing stays
+    assert m_track["residual_swing"] < 1e-3
+    assert m_track["final_position_error"] < 0.002
+    assert m_track["transfer_time"] < m_lqr["transfer_time"]  # and sooner than LQR alone
+    # On the nominal move (payload at rest) it is the plan: as fast, as calm.
+    m_track, m_plan = (episode_metrics(run_episode(c, NOMINAL, **env_kw)[0])
+                       for c in (TrackingLQRController("zv"), FastShapedController("zv")))
+    assert abs(m_track["transfer_time"] - m_plan["transfer_time"]) < 0.2
+    assert m_track["residual_swing"] < 0.01
+    ctrl = TrackingLQRController("zv")
+    acc, states = ctrl.planned_states(24.0, 5.7)
+    assert ctrl.name == "zv_fast_lqr" and np.max(np.abs(acc)) <= 0.5 + 1e-9
+    assert abs(states[-1, 0]) < 1e-9 and abs(states[-1, 1]) < 1e-9 and np.max(np.abs(states[:, 2])) > 0.03
