@@ -118,3 +118,17 @@ def test_bad_arguments_give_a_clear_error(tmp_path, capsys):
     assert "--physics-dt" in capsys.readouterr().err
     with pytest.raises(SystemExit, match="cannot load policy"):
         evaluate.main(["--quick", "--policies", str(tmp_path / "nope.zip"), "--out", str(tmp_path)])
+
+
+def test_policy_check_tool_prints_the_target_figures(capsys):
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "tools" / "policy_check.py"
+    spec = importlib.util.spec_from_file_location("policy_check", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.main(["zv_fast,trapezoid_1.2", "2"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 2 and out[0].startswith("zv_fast") and "delivered 2/2" in out[0]
+    # the trapezoid's nominal residual swing, the figure the target is set against
+    assert "residual 0.28" in out[1]
