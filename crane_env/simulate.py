@@ -97,9 +97,19 @@ def validated_grid(caller: str, params, profile, t_end: float, dt: float, initia
     return t, x, v, a_seg
 
 
+def _initial_vector(name: str, value, m: int, n: int) -> np.ndarray:
+    arr = np.array(value, dtype=float).reshape(-1)
+    if arr.shape != (m,):
+        raise ValueError(f"simulate: {name} must have N + 2 = {m} entries (N = {n} modal coordinates [m], the "
+                         f"swing angle theta [rad], the cabin spring stretch r [m]), got shape {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"simulate: {name} must be finite, got {arr.tolist()}")
+    return arr
+
+
 def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, initial_swing_angle: float = 0.0,
-             initial_state: str = "static", gamma: float = 0.5, beta: float = 0.25, tol: float = 1e-10,
-             max_iter: int = 25) -> SimulationResult:
+             initial_state: str = "static", initial_y=None, initial_dy=None, gamma: float = 0.5,
+             beta: float = 0.25, tol: float = 1e-10, max_iter: int = 25) -> SimulationResult:
     """Simulate the crane while the trolley follows ``profile`` from t = 0 to ``t_end`` with time step ``dt``.
 
     Args:
@@ -112,6 +122,10 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
         initial_state: ``"static"`` (default): beam deflected under the loads at the start position, cabin
             spring stretched, payload hanging at rest.  ``"zero"``: every coordinate zero, as the paper does
             (the loads are applied suddenly at t = 0; see docs/paper-comparison.md for the difference).
+        initial_y, initial_dy: an arbitrary initial state instead: the generalised coordinates y = (q_1 .. q_N
+            [m], theta [rad], r [m]) and their rates (N + 2 entries each; ``initial_dy`` defaults to zeros).
+            ``initial_y`` replaces ``initial_state`` and ``initial_swing_angle``; the initial accelerations
+            follow from the equations of motion.
         gamma, beta: Newmark parameters; tol, max_iter: Newton convergence per step.
 
     Raises:
@@ -127,10 +141,16 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
     y = np.zeros(m)
     dy = np.zeros(m)
     ddy = np.zeros(m)
-    if initial_state == "static":
+    if initial_y is not None:
+        y[:] = _initial_vector("initial_y", initial_y, m, n)
+        if abs(y[n]) >= math.pi / 2:
+            raise ValueError(f"simulate: initial_y[{n}] (the swing angle) = {y[n]!r} must be in (-pi/2, pi/2) rad")
+    elif initial_state == "static":
         static_state(pk, x[0], float(initial_swing_angle), y, dy)
     else:
         y[n] = float(initial_swing_angle)
+    if initial_dy is not None:
+        dy[:] = _initial_vector("initial_dy", initial_dy, m, n)
     steps = a_seg.shape[0]
     out_y = np.empty((steps + 1, m))
     out_dy = np.empty((steps + 1, m))

@@ -613,3 +613,32 @@ def test_failed_integration_raises_never_nan():
             except NewmarkConvergenceError:
                 continue
             assert np.all(np.isfinite(r.y)) and np.all(np.isfinite(r.ddy))
+
+
+def test_simulate_from_an_arbitrary_initial_state_rings_down_as_the_closed_form():
+    # Bare beam (no masses to speak of), first mode displaced by 1 mm and released: q_1(t) =
+    # a e^{-xi w t} (cos w_d t + xi / sqrt(1 - xi^2) sin w_d t); the other modes stay at rest.
+    xi = 0.02
+    p = CraneParams(trolley_mass=1e-9, payload_mass=0.0, cabin_mass=0.0, damping_ratio=xi, load_share=1.0,
+                    n_modes=3)
+    m = p.n_modes + 2
+    y0 = np.zeros(m)
+    y0[0] = 1e-3
+    r = simulate(p, StationaryProfile(0.0), t_end=1.0, dt=1e-4, initial_y=y0)
+    w = (math.pi / p.beam_length) ** 2 * math.sqrt(p.youngs_modulus * p.beam_inertia / (p.beam_density * p.beam_area))
+    wd = w * math.sqrt(1 - xi * xi)
+    expected = 1e-3 * np.exp(-xi * w * r.t) * (np.cos(wd * r.t) + xi / math.sqrt(1 - xi * xi) * np.sin(wd * r.t))
+    assert np.abs(r.modal_coordinates[:, 0] - expected).max() < 2e-3 * 1e-3
+    assert np.abs(r.modal_coordinates[:, 1:]).max() < 1e-12
+    # an initial rate instead: q_1(t) = (v / w_d) e^{-xi w t} sin w_d t
+    dy0 = np.zeros(m)
+    dy0[0] = 0.05
+    r = simulate(p, StationaryProfile(0.0), t_end=1.0, dt=1e-4, initial_y=np.zeros(m), initial_dy=dy0)
+    expected = 0.05 / wd * np.exp(-xi * w * r.t) * np.sin(wd * r.t)
+    assert np.abs(r.modal_coordinates[:, 0] - expected).max() < 2e-3 * np.abs(expected).max()
+    with pytest.raises(ValueError, match="initial_y must have N \\+ 2 = 5 entries"):
+        simulate(p, StationaryProfile(0.0), t_end=0.1, initial_y=np.zeros(3))
+    with pytest.raises(ValueError, match="initial_dy must be finite"):
+        simulate(p, StationaryProfile(0.0), t_end=0.1, initial_dy=np.full(m, np.nan))
+    with pytest.raises(ValueError, match="swing angle"):
+        simulate(p, StationaryProfile(0.0), t_end=0.1, initial_y=np.r_[np.zeros(3), 2.0, 0.0])
