@@ -358,6 +358,33 @@ class LadleCraneEnv(gym.Env):
         return info
 
     # ------------------------------------------------------------------------------------------------------
+    # The kernel row: how LadleCraneVectorEnv reuses this env's reset and state accessors on its own arrays.
+    #: Names of the kernel arrays of one crane, in the order of :meth:`kernel_row` (see crane_env.kernel).
+    KERNEL_ROW = ("packed_params", "state", "task", "out", "obs", "work")
+
+    def kernel_row(self) -> dict[str, np.ndarray]:
+        """Copies of this env's kernel arrays (one crane: packed parameters, state, task, outputs,
+        observation, Newton work space), keyed by :data:`KERNEL_ROW`.  LadleCraneVectorEnv resets its rows
+        through this env's ``reset`` and copies them in with this, so both step exactly the same numbers."""
+        arrays = (self._pk, self._state, self._task, self._out, self._obs, self._work)
+        return {name: a[0].copy() for name, a in zip(self.KERNEL_ROW, arrays)}
+
+    def load_kernel_row(self, packed_params: np.ndarray, state: np.ndarray, episode_params: CraneParams,
+                        target: float) -> None:
+        """Put one crane's packed parameters and state into this env (and the episode's parameters and
+        target that ``physical_state`` and ``render`` read): the inverse of :meth:`kernel_row` for a
+        LadleCraneVectorEnv row."""
+        self._pk = np.array(packed_params, dtype=float).reshape(1, -1)
+        self._state[0] = state
+        self.episode_params = episode_params
+        self.episode_target = float(target)
+
+    def kernel_settings(self) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of the (control settings, reward weights) arrays that every step of this env passes to the
+        kernel: substeps, physics dt, Newmark beta and gamma, Newton tolerance and iterations; the weights in
+        :data:`crane_env.rewards.WEIGHT_NAMES` order."""
+        return self._ctrl.copy(), self._weights.copy()
+
     def physical_state(self) -> dict[str, Any]:
         """The full generalised state in SI units: modal coordinates, swing angle, cabin spring stretch, and
         their rates and accelerations, plus the trolley kinematics."""

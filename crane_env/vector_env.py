@@ -269,8 +269,7 @@ class LadleCraneVectorEnv(VectorEnv):
         self._state = np.zeros((b, state_size(n)))
         self._backup = np.zeros_like(self._state)
         self._task = np.zeros((b, TASK_SIZE))
-        self._ctrl = proto._ctrl.copy()
-        self._weights = proto._weights.copy()
+        self._ctrl, self._weights = proto.kernel_settings()
         self._cmd = np.zeros(b)
         self._obs = np.zeros((b, OBS_SIZE), dtype=np.float32)
         self._out = np.zeros((b, OUT_SIZE))
@@ -314,11 +313,7 @@ class LadleCraneVectorEnv(VectorEnv):
 
     def _load_row(self, i: int) -> None:
         """Put row i into the prototype (for physical_state and render)."""
-        proto = self.prototype
-        proto._state[0] = self._state[i]
-        proto._pk = self._pk[i:i + 1].copy()
-        proto.episode_params = self.episode_params[i]
-        proto.episode_target = float(self._target[i])
+        self.prototype.load_kernel_row(self._pk[i], self._state[i], self.episode_params[i], self._target[i])
 
     # ---- reset -----------------------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | list | None = None):
@@ -367,12 +362,13 @@ class LadleCraneVectorEnv(VectorEnv):
                     self._rngs[i] = seeding.np_random()[0]
                 proto.np_random = self._rngs[i]
                 proto.reset(options=opts or None)
-            self._pk[i] = proto._pk[0]
-            self._state[i] = proto._state[0]
-            self._task[i] = proto._task[0]
-            self._out[i] = proto._out[0]
-            self._obs[i] = proto._obs[0]
-            self._work[i] = proto._work[0]
+            row = proto.kernel_row()
+            self._pk[i] = row["packed_params"]
+            self._state[i] = row["state"]
+            self._task[i] = row["task"]
+            self._out[i] = row["out"]
+            self._obs[i] = row["obs"]
+            self._work[i] = row["work"]
             self._flags[i] = 0
             ep = proto.episode_params
             self.episode_params[i] = ep
