@@ -326,9 +326,9 @@ class FastShapedController(ShapedController):
     a_max for v_max / (2 a_max), coasts, and accelerates at a_max again half a swing period after it started
     (a two-pulse, bang-coast-bang acceleration).  Nominal move (evaluate.py): within 0.02 m of the target from
     23.3 s instead of ZV's 26.8 s, residual swing 0.003 deg; the price is a harder ride (peak swing 4.1 deg
-    against 1.4, W_k-weighted cabin vibration 1.8 mm/s^2 against 0.24).  tau is chosen per plan (it depends on the rope length).  Arguments as :class:`ShapedController`
-    without ``accel_time``; names ``zv_fast``, ``zvd_fast``, ``ei_fast`` (``zv_fast_5.7m`` with a design
-    rope length).
+    against 1.4, W_k-weighted cabin vibration 1.8 mm/s^2 against 0.24).  tau is chosen per plan (it depends
+    on the rope length).  Arguments as :class:`ShapedController` without ``accel_time``; names ``zv_fast``,
+    ``zvd_fast``, ``ei_fast`` (``zv_fast_5.7m`` with a design rope length).
     """
 
     def __init__(self, shaper: str = "zv", v_max: float = 1.2, design_rope_length: float | None = None, **kw):

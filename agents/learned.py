@@ -10,7 +10,9 @@
 
 A residual policy (trained under :class:`agents.residual.FeedforwardResidual`, like the shipped "ppo") adds its
 network's output to a feed-forward plan that travels in ``state``: pass the returned state back, and
-``state=None`` or ``episode_start=True`` at an episode's start.  The predictor applies the observation statistics of the ``VecNormalize`` wrapper the model was trained under
+``state=None`` or ``episode_start=True`` at an episode's start.
+
+The predictor applies the observation statistics of the ``VecNormalize`` wrapper the model was trained under
 (read from the saved ``.pkl``, frozen: no updates, no reward normalisation), and first :func:`fine_features` if
 the model was trained on them, so it takes raw observations.
 

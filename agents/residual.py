@@ -57,7 +57,7 @@ def plan_features(feedforward, obs: np.ndarray, state: np.ndarray, u_ff: np.ndar
     | 0 | u_ff, the planned acceleration for this step / a_max | - |
     | 1 | tanh((planned displacement at t_k - actual displacement D - e) / 0.25 m) | 0.25 m |
     | 2 | tanh((planned speed at t_k - v) / (0.1 v_max)) | 0.1 v_max |
-    | 3 | time left in the plan, max(T_plan - t_k, 0) / 10 s | 10 s |
+    | 3 | time left in the plan, max(K dt - t_k, 0) / 10 s, K = ceil(T_plan / dt) | 10 s |
     """
     dt = feedforward.control_dt
     vmax = feedforward.max_speed
@@ -75,7 +75,7 @@ def plan_features(feedforward, obs: np.ndarray, state: np.ndarray, u_ff: np.ndar
     return out
 
 
-def residual_inputs(feedforward, obs, state, starts, fine_kwargs: dict | None = None):
+def residual_inputs(feedforward, obs, state, starts):
     """One step of the composition for a batch: returns (u_ff (n,), network inputs (n, 17), new state).
 
     ``state`` is the feed-forward's per-env state (None: all start), ``starts`` a bool array of episode starts.
@@ -95,7 +95,7 @@ def residual_inputs(feedforward, obs, state, starts, fine_kwargs: dict | None = 
     before = new_state.copy()
     before[:, 0] -= 1.0
     u_ff = np.asarray(u_ff, dtype=np.float64).reshape(n)
-    feats = np.concatenate([fine_features(o.astype(np.float32), **(fine_kwargs or {})),
+    feats = np.concatenate([fine_features(o.astype(np.float32)),
                             plan_features(feedforward, o, before, u_ff)], axis=-1).astype(np.float32)
     return u_ff, feats, new_state
 
