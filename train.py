@@ -283,8 +283,9 @@ def make_vec(env_id: str, env_kwargs: dict, n_envs: int, seed: int, vec: str, wr
 
 def _refuse_batched_wrappers(wrapper_specs):
     raise SystemExit("train.py: --vec batched steps all cranes in one kernel call; it cannot apply per-env "
-                     f"wrappers (env_wrapper: {[w for w, _ in wrapper_specs]}); drop them with -p env_wrapper=null "
-                     "or use --vec dummy or subproc")
+                     f"wrappers (env_wrapper: {[w for w, _ in wrapper_specs]}); use --vec dummy or subproc, or drop "
+                     "them with -p env_wrapper=null (without agents.residual.FeedforwardResidual the policy commands "
+                     "the acceleration directly: a different recipe)")
 
 
 def _make_vec(env_id, env_kwargs, n_envs, seed, vec, wrapper_specs):

@@ -135,6 +135,13 @@ def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
         assert key in meta
     assert "train.py" in " ".join(meta["command"])
     assert policy.dynamics_kwargs == {}  # trained in the default dynamics
+    # agents/hyperparams/ppo.yml is the recipe it was trained with (python train.py --algo ppo --seed 7)
+    sys.path.insert(0, str(ROOT))
+    import train
+
+    recipe = train.read_hyperparams(train.default_hyperparams_file("ppo"), "ppo", "LadleCrane-v0")
+    assert json.loads(json.dumps(recipe)) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
+    assert recipe["n_timesteps"] == meta["hyperparams"]["n_timesteps"] and meta["seed"] == 7
 
     # The nominal move over the env's 90 s limit, not stopping on delivery (evaluate.py's setting, at the env's
     # default physics step).
@@ -170,6 +177,13 @@ def test_direct_ppo_is_shipped_beside_it_for_comparison():
     assert policy.residual is None and policy.feature_kwargs is not None
     meta = json.loads(SHIPPED_DIRECT.with_suffix(".json").read_text())
     assert meta["name"] == "ppo_direct" and "ppo_direct.yml" in meta["hyperparams_file"]
+    # the recipe file it names is the recipe it was trained with
+    sys.path.insert(0, str(ROOT))
+    import train
+
+    recipe = train.read_hyperparams(ROOT / meta["hyperparams_file"], "ppo", "LadleCrane-v0")
+    assert json.loads(json.dumps(recipe)) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
+    assert recipe["n_timesteps"] == meta["hyperparams"]["n_timesteps"]
     env = gym.make("LadleCrane-v0", terminate_on_delivery=False)
     obs, info = env.reset(seed=0)
     for _ in range(900):

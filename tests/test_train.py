@@ -295,9 +295,11 @@ def test_key_value_and_json_arguments():
 
 
 def test_shipped_hyperparameter_files_have_a_section_per_env_and_build_models():
-    for algo in ("ppo", "sac"):
+    direct = ROOT / "agents" / "hyperparams" / "ppo_direct.yml"  # the recipe of agents/policies/ppo_direct.zip
+    for algo, path in (("ppo", train.default_hyperparams_file("ppo")), ("sac", train.default_hyperparams_file("sac")),
+                       ("ppo", direct)):
         for env_id in ("LadleCrane-v0", "LadleCraneRandom-v0"):
-            hp = train.read_hyperparams(train.default_hyperparams_file(algo), algo, env_id)
+            hp = train.read_hyperparams(path, algo, env_id)
             kwargs = train.model_kwargs(algo, hp)
             assert "policy_kwargs" in kwargs and isinstance(kwargs["policy_kwargs"], dict)
             assert not set(kwargs) & set(train.META_KEYS)
