@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 
 from crane_env import CraneParams, Newmark, NewmarkConvergenceError, TrapezoidalProfile, simulate
 from crane_env.model import residual
+from helpers import packed_once
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -201,17 +202,6 @@ def test_stability_classification():
 # ------------------------------------------------------------------------------------------------------------
 # The compiled crane kernel against the generic Newmark on crane_env.model.residual
 # ------------------------------------------------------------------------------------------------------------
-class _PackedOnce(CraneParams):
-    """CraneParams whose packed() vector is computed once (the residual wrapper below calls it ~1e5 times)."""
-
-    def packed(self):
-        pk = self.__dict__.get("_pk")
-        if pk is None:
-            pk = super().packed()
-            object.__setattr__(self, "_pk", pk)
-        return pk
-
-
 @dataclasses.dataclass
 class CraneSegment:
     """The crane as a SecondOrderSystem while the trolley moves with constant acceleration ``accel``."""
@@ -227,7 +217,7 @@ class CraneSegment:
 
 def test_structured_kernel_matches_generic_newmark_on_the_residual():
     p = CraneParams()
-    pc = _PackedOnce(**{f.name: getattr(p, f.name) for f in dataclasses.fields(CraneParams)})
+    pc = packed_once(p)
     prof = TrapezoidalProfile(start=8.0, end=8.375, v_max=0.5, accel_time=0.5)
     dt, t_end = 1e-3, 1.5
     r = simulate(p, prof, t_end=t_end, dt=dt, initial_swing_angle=0.2)

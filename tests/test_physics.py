@@ -20,7 +20,6 @@ Radau takes ~10x longer).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -37,6 +36,7 @@ from crane_env import (
     simulate,
 )
 from crane_env.model import energy, midspan_shape, residual
+from helpers import packed_once
 
 # ------------------------------------------------------------------------------------------------------------
 # Independent reference: Newton-Euler equations of the crane, written here from scratch.
@@ -106,21 +106,10 @@ def crane_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float, cab
     return f
 
 
-class _PackedOnce(CraneParams):
-    """CraneParams whose packed() vector is computed once (keeps the residual-based ODE reference fast)."""
-
-    def packed(self):
-        pk = self.__dict__.get("_pk")
-        if pk is None:
-            pk = super().packed()
-            object.__setattr__(self, "_pk", pk)
-        return pk
-
-
 def residual_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float):
     """z' = f(t, z) from crane_env.model.residual: R is linear in ddy at fixed (y, dy), so
     M = [R(e_j) - R(0)]_j, ddy = -M^-1 R(0)."""
-    p = _PackedOnce(**{f.name: getattr(p, f.name) for f in dataclasses.fields(CraneParams)})
+    p = packed_once(p)
     m = p.n_modes + 2
     eye = np.eye(m)
     zero = np.zeros(m)
