@@ -14,7 +14,7 @@ with ``terminate_on_delivery=False``, so the swing left after stopping is measur
 The cabin metrics need the physics at a fine step: the env is stepped with its control period equal to
 ``--physics-dt`` (default 0.002 s) and each controller's action is held for the control period it was built for
 (0.1 s), which reproduces exactly an env with control_dt = 0.1 s and physics_dt = --physics-dt while recording
-every physics step.  Metrics: :mod:`crane_env.metrics`; documented in docs/evaluation.md.
+every physics step.  Metrics: :mod:`agents.evaluation.metrics`; documented in docs/evaluation.md.
 
 Prints markdown tables and writes, into ``--out`` (default results/): evaluation.csv (one row per episode),
 evaluation.json (configuration, summaries with mean, std and 95 % CI, paired differences), evaluation.md (the
@@ -93,7 +93,7 @@ def rope_sweep_scenarios(n: int) -> list[dict]:
 
 def eval_env_kwargs(policy) -> tuple[dict, float, list[str]]:
     """(env kwargs that matter for the physics, control period, notes) for a learned policy: its
-    ``dynamics_kwargs`` (agents.learned) or ``env_kwargs``, less what the evaluation sets itself (randomisation,
+    ``dynamics_kwargs`` (agents.learning.policy) or ``env_kwargs``, less what the evaluation sets itself (randomisation,
     reward weights, horizon, termination; physics_dt is --physics-dt for every controller)."""
     kw = getattr(policy, "dynamics_kwargs", None)
     if kw is None:
@@ -137,7 +137,7 @@ def _fine_env_kwargs(env_kwargs, physics_dt, horizon) -> dict:
 
 
 def _history(rec: np.ndarray, target: float, rope_length: float, gravity: float):
-    from crane_env.metrics import EpisodeHistory
+    from agents.evaluation.metrics import EpisodeHistory
 
     cols = {k: np.ascontiguousarray(v, dtype=float) for k, v in zip(_RECORD_KEYS, rec)}  # copies of views
     t = cols.pop("time")
@@ -185,7 +185,7 @@ def run_episodes(controller, scenarios: list[dict], *, env_kwargs: dict | None =
     kernel, bit for bit; the controller sees a batch of observations).  Yields (history, failure) in the order
     of ``scenarios``."""
     try:
-        from crane_env.vector_env import LadleCraneVectorEnv
+        from crane_env.envs.vector_env import LadleCraneVectorEnv
     except ImportError:  # pragma: no cover - the vector env is part of the package
         LadleCraneVectorEnv = None
     hold = _hold_steps(control_dt, physics_dt)
@@ -245,7 +245,7 @@ def physics_dt_check(physics_dt: float, horizon: float) -> dict:
     1.2 m/s trapezoid on the nominal move through ``simulate`` (the same model and integrator as the env).
     Returns {metric: relative difference}."""
     from crane_env import CraneParams, TrapezoidalProfile, simulate
-    from crane_env.metrics import episode_metrics, history_from_simulation
+    from agents.evaluation.metrics import episode_metrics, history_from_simulation
 
     profile = TrapezoidalProfile(NOMINAL["start"], NOMINAL["target"], 1.2, 5.0)
     ms = [episode_metrics(history_from_simulation(simulate(CraneParams(), profile, t_end=horizon, dt=dt),
@@ -444,10 +444,10 @@ def load_learned(spec: str):
         return []
     shipped = items == ["shipped"]
     try:
-        learned = importlib.import_module("agents.learned")  # (sys.modules first: tests can substitute it)
+        learned = importlib.import_module("agents.learning.policy")  # (sys.modules first: tests can substitute it)
     except ModuleNotFoundError as exc:
-        if shipped and exc.name in ("agents.learned", "torch", "stable_baselines3"):
-            print(f"note: learned policies skipped: cannot import agents.learned ({exc})")
+        if shipped and exc.name in ("agents.learning.policy", "torch", "stable_baselines3"):
+            print(f"note: learned policies skipped: cannot import agents.learning.policy ({exc})")
             return []
         raise
     if shipped:
@@ -476,7 +476,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policies", default="shipped",
-                   help="learned policies: 'shipped' (default: those agents.learned ships), 'none', or a "
+                   help="learned policies: 'shipped' (default: those agents.learning.policy ships), 'none', or a "
                         "comma-separated list of ppo, sac, run folders or model files")
     p.add_argument("--controllers", default="all",
                    help="baselines, comma-separated: 'all' (default), 'none', or names among "
@@ -535,9 +535,9 @@ def main(argv=None) -> int:
         print(f"evaluate.py: --horizon = {horizon} must be > 5 s (the residual-swing window)", file=sys.stderr)
         return 2
 
-    from agents.controllers import BASELINE_NAMES, baseline_controllers
+    from agents.control.controllers import BASELINE_NAMES, baseline_controllers
     from crane_env import RANDOMIZED_KWARGS
-    from crane_env.metrics import METRIC_UNITS, episode_metrics
+    from agents.evaluation.metrics import METRIC_UNITS, episode_metrics
 
     ctrl_spec = _split(args.controllers)
     if ctrl_spec == ["all"]:

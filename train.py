@@ -284,7 +284,7 @@ def make_vec(env_id: str, env_kwargs: dict, n_envs: int, seed: int, vec: str, wr
 def _refuse_batched_wrappers(wrapper_specs):
     raise SystemExit("train.py: --vec batched steps all cranes in one kernel call; it cannot apply per-env "
                      f"wrappers (env_wrapper: {[w for w, _ in wrapper_specs]}); use --vec dummy or subproc, or drop "
-                     "them with -p env_wrapper=null (without agents.residual.FeedforwardResidual the policy commands "
+                     "them with -p env_wrapper=null (without agents.learning.residual_policy.FeedforwardResidual the policy commands "
                      "the acceleration directly: a different recipe)")
 
 
@@ -299,9 +299,9 @@ def _make_vec(env_id, env_kwargs, n_envs, seed, vec, wrapper_specs):
         if wrapper_specs:
             _refuse_batched_wrappers(wrapper_specs)
         try:
-            from agents.vec_env import make_batched_vec_env
+            from agents.learning.sb3_vec_env import make_batched_vec_env
         except ImportError as exc:
-            raise SystemExit(f"train.py: --vec batched needs agents.vec_env.make_batched_vec_env ({exc})") from None
+            raise SystemExit(f"train.py: --vec batched needs agents.learning.sb3_vec_env.make_batched_vec_env ({exc})") from None
         # full_info: the physics logger and reward shaping read the single env's complete info dicts;
         # the adapter already reports Monitor-style episode statistics.
         return make_batched_vec_env(n_envs, seed=seed, env_id=env_id, env_kwargs=env_kwargs, full_info=True)

@@ -1,28 +1,49 @@
-"""Controllers for LadleCrane-v0 that all answer Stable-Baselines3's ``predict`` call.
+"""Controllers for LadleCrane-v0, their evaluation, and learned policies.
 
-``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``
+Layers, each importing only the ones before it (and :mod:`crane_env`):
 
-Classical controllers live in :mod:`agents.controllers`; learned policies are loaded by
-:func:`agents.learned.load_policy`.  Names are imported lazily so that ``import agents`` stays light (no torch).
+* :mod:`agents.control`: classical controllers (trapezoids, input shapers, LQR) answering SB3's ``predict``;
+* :mod:`agents.evaluation`: metrics, scenarios, the episode runner and the report of ``evaluate.py``;
+* :mod:`agents.learning`: Stable-Baselines3 training (run folders, callbacks, wrappers) and ``load_policy``:
+  the only layer that imports torch / Stable-Baselines3.
+
+``import agents`` gives the controllers; :func:`load_policy` imports the learning layer when called.
 """
 
 from __future__ import annotations
 
-import importlib
+from .control.controllers import (
+    BASELINE_NAMES,
+    ConstantController,
+    Controller,
+    FastShapedController,
+    LQRController,
+    ShapedController,
+    TrackingLQRController,
+    TrapezoidController,
+    ZeroController,
+    baseline_controllers,
+    paper_profiles,
+)
 
-_LAZY = {
-    "load_policy": "agents.learned",
-}
+__all__ = [
+    "BASELINE_NAMES",
+    "ConstantController",
+    "Controller",
+    "FastShapedController",
+    "LQRController",
+    "ShapedController",
+    "TrackingLQRController",
+    "TrapezoidController",
+    "ZeroController",
+    "baseline_controllers",
+    "load_policy",
+    "paper_profiles",
+]
 
 
-def __getattr__(name):
-    module = _LAZY.get(name)
-    if module is None:
-        try:
-            controllers = importlib.import_module("agents.controllers")
-        except ModuleNotFoundError as exc:  # pragma: no cover
-            raise AttributeError(name) from exc
-        if hasattr(controllers, name):
-            return getattr(controllers, name)
-        raise AttributeError(f"module 'agents' has no attribute {name!r}")
-    return getattr(importlib.import_module(module), name)
+def load_policy(name_or_path, **kwargs):
+    """:func:`agents.learning.policy.load_policy` (imports torch and Stable-Baselines3 on first call)."""
+    from .learning.policy import load_policy as _load_policy
+
+    return _load_policy(name_or_path, **kwargs)

@@ -49,7 +49,7 @@ import json, time
 t0 = time.perf_counter()
 import crane_env
 from crane_env import CraneParams, TrapezoidalProfile, simulate
-from crane_env.model import work_size
+from crane_env.physics.equations import work_size
 t1 = time.perf_counter()
 work_size(5)  # a trivial cached kernel: numba's one-off start-up (LLVM and target initialisation)
 t2 = time.perf_counter()
@@ -66,7 +66,7 @@ t0 = time.perf_counter()
 import gymnasium as gym
 import numpy as np
 import crane_env
-from crane_env.model import work_size
+from crane_env.physics.equations import work_size
 t1 = time.perf_counter()
 work_size(5)  # numba's one-off start-up
 t2 = time.perf_counter()
@@ -228,7 +228,7 @@ def main(argv=None) -> int:
         "Warm: numba's on-disk cache (crane_env/__pycache__) holds the compiled kernels. Cold: `NUMBA_CACHE_DIR` "
         "points at an empty temporary directory, so the kernels are compiled anew (what a first run after "
         "installing or after a change of the kernel sources costs; the cache is then written). 'numba start-up' "
-        "is the first call of a trivial cached kernel (`crane_env.model.work_size`): numba's one-off "
+        "is the first call of a trivial cached kernel (`crane_env.physics.equations.work_size`): numba's one-off "
         "initialisation in a process, paid by whichever kernel is called first; 'first call' comes after it.",
         "",
         "| process | cache | runs | process wall time | import | numba start-up | first call | second call |",

@@ -40,7 +40,7 @@ def make_venv(env_id: str, n_envs: int, seed: int, vec: str = "dummy"):
     import crane_env  # noqa: F401
 
     if vec == "batched":
-        from agents.vec_env import make_batched_vec_env
+        from agents.learning.sb3_vec_env import make_batched_vec_env
 
         return make_batched_vec_env(n_envs, seed=seed, env_id=env_id)
     return make_vec_env(env_id, n_envs=n_envs, seed=seed, vec_env_cls=DummyVecEnv)

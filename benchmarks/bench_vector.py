@@ -32,7 +32,7 @@ from numba import njit  # noqa: E402
 
 import crane_env  # noqa: E402,F401
 from crane_env import CraneParams, TrapezoidalProfile, kernel, model, newmark, rewards  # noqa: E402
-from crane_env.vector_env import DEFAULT_PARALLEL_THRESHOLD, LadleCraneVectorEnv  # noqa: E402
+from crane_env.envs.vector_env import DEFAULT_PARALLEL_THRESHOLD, LadleCraneVectorEnv  # noqa: E402
 
 BATCHES = (1, 64, 1024, 4096)
 TARGET_STEPS_PER_S = 500_000
@@ -148,7 +148,7 @@ def bench_ppo(timesteps, repeats, n_envs=16):
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import VecEnvWrapper
 
-    from agents.vec_env import make_batched_vec_env
+    from agents.learning.sb3_vec_env import make_batched_vec_env
 
     torch.set_num_threads(1)
 
@@ -441,7 +441,7 @@ DOC_INTRO = """\
 # The batched vector environment
 
 `LadleCraneVectorEnv` (`crane_env/vector_env.py`) steps B cranes with ONE call of the compiled kernel
-(`crane_env.kernel.env_step_serial` / `env_step_parallel`) on (B, ...) arrays: the very code the single
+(`crane_env.envs.kernel.env_step_serial` / `env_step_parallel`) on (B, ...) arrays: the very code the single
 `LadleCraneEnv` runs with a batch of one, so there is no second copy of the physics.  Resets go through
 `LadleCraneEnv.reset` itself (one internal prototype env, each sub-env's own generator), so for the same seeds
 and actions the vector env reproduces B single envs bit for bit (`tests/test_vector_env.py`).
@@ -466,7 +466,7 @@ obs, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample(
 * Kernel choice: serial below `parallel_threshold` (default {threshold}) cranes; from there on the env times both
   kernels and runs the faster one (on a machine busy with other processes the threaded kernel can be slower than
   the serial one).  The threaded kernel uses numba's `workqueue` threading layer, selected by
-  `crane_env.vector_env` unless you chose one (`NUMBA_THREADING_LAYER`): numba's OpenMP layer shares libgomp with
+  `crane_env.envs.vector_env` unless you chose one (`NUMBA_THREADING_LAYER`): numba's OpenMP layer shares libgomp with
   torch and can undo `torch.set_num_threads(1)`, which makes PPO training many times slower on a busy machine.
 
 Stable-Baselines3 (`agents/vec_env.py`): `make_batched_vec_env(n_envs, seed, env_id, env_kwargs)` returns a

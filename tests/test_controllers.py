@@ -10,10 +10,10 @@ import pytest
 
 import crane_env  # noqa: F401  (registers the env ids)
 from agents import LQRController, ShapedController, TrapezoidController, ZeroController, paper_profiles
-from agents.controllers import baseline_controllers, decode_observation
+from agents.control.controllers import baseline_controllers, decode_observation
 from crane_env import LadleCraneEnv
-from crane_env.metrics import episode_metrics
-from crane_env.profiles import residual_vibration
+from agents.evaluation.metrics import episode_metrics
+from crane_env.physics.profiles import residual_vibration
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from evaluate import NOMINAL, run_episode  # noqa: E402
@@ -222,7 +222,7 @@ def test_controllers_run_inside_sb3_evaluate_policy():
 
 # --- FastShapedController (the shortest shaped ramps within a_max) ------------------------------------------
 def test_fastest_shaped_ramp_is_twice_as_steep_for_zv_when_its_impulses_do_not_overlap():
-    from crane_env.profiles import fastest_shaped_ramp_time, shaped_peak_fraction, zv_shaper, zvd_shaper
+    from crane_env.physics.profiles import fastest_shaped_ramp_time, shaped_peak_fraction, zv_shaper, zvd_shaper
 
     omega = math.sqrt(9.81 / 5.7)  # half period 2.39 s > 1.2 s: the two copies of a 1.2 s ramp never overlap
     amps, times = zv_shaper(omega)
@@ -239,7 +239,7 @@ def test_fastest_shaped_ramp_is_twice_as_steep_for_zv_when_its_impulses_do_not_o
 
 @pytest.mark.parametrize("rope_length", [3.0, 5.7, 12.0])
 def test_fast_zv_is_faster_than_zv_within_a_max_and_leaves_as_little_swing(rope_length):
-    from agents.controllers import FastShapedController
+    from agents.control.controllers import FastShapedController
 
     env_kw = dict(control_dt=0.1, physics_dt=0.005, horizon=45.0)
     scen = dict(NOMINAL, rope_length=rope_length)
@@ -260,7 +260,7 @@ def test_fast_zv_is_faster_than_zv_within_a_max_and_leaves_as_little_swing(rope_
 
 
 def test_tracking_lqr_keeps_the_fast_plan_and_removes_an_initial_swing_the_plan_cannot():
-    from agents.controllers import FastShapedController, TrackingLQRController
+    from agents.control.controllers import FastShapedController, TrackingLQRController
 
     env_kw = dict(control_dt=0.1, physics_dt=0.01, horizon=45.0)
     scen = dict(NOMINAL, rope_length=8.0, target=20.0, initial_swing_angle=0.04)

@@ -1,4 +1,4 @@
-"""The equations of motion in crane_env.model against an independent sympy derivation from the Lagrangian
+"""The equations of motion in crane_env.physics.equations against an independent sympy derivation from the Lagrangian
 (tools/derive_eom.py, written up in docs/model.md), and the paper's equations (13)-(15) against both.
 
 Symbolic work is cached at module scope (lru_cache in derive_eom), N <= 3.
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from crane_env import CraneParams, model
+from crane_env import CraneParams
+from crane_env.physics import equations as model
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-import derive_eom as de  # noqa: E402
-import paper_numbers as pn  # noqa: E402
+from crane_env.studies import derivation as de
+from crane_env.studies import paper_numbers as pn
 
 
 def random_params(rng, n_modes, nonlinear=True):

@@ -26,7 +26,7 @@ from crane_env import (
     simulate,
     zv_shaper,
 )
-from crane_env.rewards import DEFAULT_WEIGHTS, REWARD_TERMS
+from crane_env.envs.rewards import DEFAULT_WEIGHTS, REWARD_TERMS
 
 A_MAX = 0.5  # default max_acceleration [m/s^2]
 PAPER = TrapezoidalProfile(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)  # the paper's 1.2 m/s pattern

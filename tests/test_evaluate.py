@@ -89,7 +89,7 @@ def test_missing_shipped_policy_is_skipped_with_a_note(tmp_path, capsys, monkeyp
     def load_policy(name):
         raise FileNotFoundError(f"no shipped {name.upper()} policy: agents/policies/{name}.zip does not exist")
 
-    monkeypatch.setitem(sys.modules, "agents.learned",
+    monkeypatch.setitem(sys.modules, "agents.learning.policy",
                         types.SimpleNamespace(SHIPPED=("ppo",), load_policy=load_policy))
     rc = evaluate.main(["--quick", "--controllers", "zero", "--n-episodes", "0", "--sweep-points", "0",
                         "--no-plots", "--horizon", "10", "--out", str(tmp_path)])
@@ -100,7 +100,7 @@ def test_missing_shipped_policy_is_skipped_with_a_note(tmp_path, capsys, monkeyp
 def test_learned_policy_runs_in_its_own_env_settings(tmp_path, capsys, monkeypatch):
     policy = ConstantController(1.0, max_speed=0.6)
     policy.dynamics_kwargs = {"max_speed": 0.6, "control_dt": 0.2, "physics_dt": 0.02}
-    monkeypatch.setitem(sys.modules, "agents.learned",
+    monkeypatch.setitem(sys.modules, "agents.learning.policy",
                         types.SimpleNamespace(SHIPPED=("ppo",), load_policy=lambda name: policy))
     rc = evaluate.main(["--quick", "--controllers", "none", "--n-episodes", "0", "--sweep-points", "0",
                         "--no-plots", "--horizon", "10", "--out", str(tmp_path)])
@@ -121,12 +121,8 @@ def test_bad_arguments_give_a_clear_error(tmp_path, capsys):
 
 
 def test_policy_check_tool_prints_the_target_figures(capsys):
-    import importlib.util
+    from agents.learning import policy_check as mod
 
-    path = Path(__file__).resolve().parents[1] / "tools" / "policy_check.py"
-    spec = importlib.util.spec_from_file_location("policy_check", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
     assert mod.main(["zv_fast,trapezoid_1.2", "2"]) == 0
     out = capsys.readouterr().out.splitlines()
     assert len(out) == 2 and out[0].startswith("zv_fast") and "delivered 2/2" in out[0]

@@ -1,4 +1,4 @@
-"""agents.learned: load_policy on shipped names, run folders and model files; errors naming the file; the
+"""agents.learning.policy: load_policy on shipped names, run folders and model files; errors naming the file; the
 training-time SettleShaping wrapper; the shipped PPO policy acting in LadleCrane-v0."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import crane_env  # noqa: F401
-from agents.learned import fine_features, load_policy, policies_dir, resolve_policy_files
+from agents.learning.policy import fine_features, load_policy, policies_dir, resolve_policy_files
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_PPO = ROOT / "agents" / "policies" / "ppo.zip"
@@ -23,7 +23,7 @@ SHIPPED_DIRECT = ROOT / "agents" / "policies" / "ppo_direct.zip"
 
 
 def test_import_agents_and_learned_module_do_not_import_torch():
-    code = ("import sys, agents, agents.learned; "
+    code = ("import sys, agents, agents.learning.policy; "
             "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
@@ -105,7 +105,7 @@ def test_vecnormalize_is_found_beside_the_model_and_applied(shipped_copy):
 
 
 def test_residual_policy_adds_its_network_output_to_the_feedforward(shipped_copy):
-    from agents.residual import ResidualPredictor
+    from agents.learning.residual_policy import ResidualPredictor
 
     policy = load_policy(shipped_copy / "ppo.zip")
     assert policy.residual is not None and policy.observation_space.shape == (17,)
@@ -209,7 +209,7 @@ def _dummy_vec(**env_kwargs):
 
 
 def test_settle_shaping_adds_its_documented_term():
-    from agents.learned import SettleShaping
+    from agents.learning.policy import SettleShaping
 
     plain = _dummy_vec()
     shaped = SettleShaping(_dummy_vec(), arrive_weight=0.7, swing_weight=0.3, distance_scale=5.0, position_scale=0.2,
@@ -237,7 +237,7 @@ def test_settle_shaping_adds_its_documented_term():
 
 
 def test_settle_shaping_swing_speed_scale_prices_swing_only_near_rest():
-    from agents.learned import SettleShaping
+    from agents.learning.policy import SettleShaping
 
     everywhere = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0)
     at_rest = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0, swing_speed_scale=0.1)
@@ -252,7 +252,7 @@ def test_settle_shaping_swing_speed_scale_prices_swing_only_near_rest():
 
 
 def test_settle_shaping_rejects_bad_weights():
-    from agents.learned import SettleShaping
+    from agents.learning.policy import SettleShaping
 
     with pytest.raises(ValueError, match="swing_scale"):
         SettleShaping(_dummy_vec(), swing_scale=0.0)
@@ -261,7 +261,7 @@ def test_settle_shaping_rejects_bad_weights():
 
 
 def test_settle_shaping_pays_the_bonus_only_while_settled_at_the_target():
-    from agents.learned import SettleShaping
+    from agents.learning.policy import SettleShaping
 
     # Start on the target, at rest: settled from the first step; a push then unsettles it.
     shaped = SettleShaping(_dummy_vec(target=2.25, terminate_on_delivery=False), settle_bonus=3.0)
@@ -290,7 +290,7 @@ def test_fine_features_resolve_centimetres():
 
 
 def test_fine_features_wrapper_transforms_observations_and_terminal_observations():
-    from agents.learned import FineFeatures
+    from agents.learning.policy import FineFeatures
 
     venv = FineFeatures(_dummy_vec(episode_time_limit=0.3))
     assert venv.observation_space.shape == (13,)

@@ -1,4 +1,4 @@
-"""crane_env.metrics on signals with known answers, the ISO 2631-1 W_k weighting against the standard's table,
+"""agents.evaluation.metrics on signals with known answers, the ISO 2631-1 W_k weighting against the standard's table,
 and the two ways of building an episode history agreeing."""
 
 import math
@@ -10,7 +10,7 @@ import pytest
 from scipy import signal
 
 from crane_env import CraneParams, TrapezoidalProfile, simulate
-from crane_env.metrics import (
+from agents.evaluation.metrics import (
     EpisodeHistory,
     control_effort,
     episode_metrics,

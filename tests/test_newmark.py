@@ -1,4 +1,4 @@
-"""The generic Newmark-beta integrator (crane_env.newmark.Newmark) on systems with exact solutions, its argument
+"""The generic Newmark-beta integrator (crane_env.physics.newmark.Newmark) on systems with exact solutions, its argument
 validation, and the compiled crane kernel against the generic integrator on the same equations."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from crane_env import CraneParams, Newmark, NewmarkConvergenceError, TrapezoidalProfile, simulate
-from crane_env.model import residual
+from crane_env.physics.equations import residual
 from helpers import packed_once
 
 
@@ -200,7 +200,7 @@ def test_stability_classification():
 
 
 # ------------------------------------------------------------------------------------------------------------
-# The compiled crane kernel against the generic Newmark on crane_env.model.residual
+# The compiled crane kernel against the generic Newmark on crane_env.physics.equations.residual
 # ------------------------------------------------------------------------------------------------------------
 @dataclasses.dataclass
 class CraneSegment:

@@ -20,8 +20,7 @@ import pytest
 
 from crane_env import CraneParams
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
-import paper_numbers as pn  # noqa: E402
+from crane_env.studies import paper_numbers as pn
 
 ACCEL_TOL = 1e-3
 DECEL_TOL = 2e-3

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from crane_env import CraneParams
-from crane_env.params import (
+from crane_env.physics.params import (
     P_CABIN,
     P_CD,
     P_G,

@@ -10,7 +10,7 @@ output:
 * the pendulum: 2 pi sqrt(l / g) and the elliptic-integral period 4 sqrt(l / g) K(sin^2(theta0 / 2));
 * the linear pendulum under piecewise-constant trolley acceleration: its closed form;
 * the coupled crane: an independent Newton-Euler formulation written in this file (``crane_ode``), integrated by
-  scipy's DOP853 at rtol 1e-10..1e-11, and a first-order ODE built from ``crane_env.model.residual`` for
+  scipy's DOP853 at rtol 1e-10..1e-11, and a first-order ODE built from ``crane_env.physics.equations.residual`` for
   Newmark's order of convergence.
 
 DOP853 is used for the references, also for the stiff cabin (k_d = 1e10): at these tolerances the step size is
@@ -35,7 +35,7 @@ from crane_env import (
     TrapezoidalProfile,
     simulate,
 )
-from crane_env.model import energy, midspan_shape, residual
+from crane_env.physics.equations import energy, midspan_shape, residual
 from helpers import packed_once
 
 # ------------------------------------------------------------------------------------------------------------
@@ -107,7 +107,7 @@ def crane_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float, cab
 
 
 def residual_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float):
-    """z' = f(t, z) from crane_env.model.residual: R is linear in ddy at fixed (y, dy), so
+    """z' = f(t, z) from crane_env.physics.equations.residual: R is linear in ddy at fixed (y, dy), so
     M = [R(e_j) - R(0)]_j, ddy = -M^-1 R(0)."""
     p = packed_once(p)
     m = p.n_modes + 2
@@ -379,7 +379,7 @@ def test_energy_conserved_without_damping_and_drift_shrinks_as_dt_squared():
 
 
 # ============================================================================================================
-# Newmark's order on the crane, against solve_ivp of crane_env.model.residual
+# Newmark's order on the crane, against solve_ivp of crane_env.physics.equations.residual
 # ============================================================================================================
 def test_newmark_second_order_on_the_crane_against_solve_ivp():
     p = CraneParams()  # Table 1, N = 5, cabin on k_d = 1e8

@@ -20,7 +20,7 @@ from crane_env import (
     zv_shaper,
     zvd_shaper,
 )
-from crane_env.profiles import SHAPERS, residual_vibration
+from crane_env.physics.profiles import SHAPERS, residual_vibration
 
 PAPER = dict(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
 

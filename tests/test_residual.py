@@ -1,12 +1,12 @@
-"""Residual policies on a feed-forward move (agents.residual): the composition, in training and at evaluation."""
+"""Residual policies on a feed-forward move (agents.learning.residual_policy): the composition, in training and at evaluation."""
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import crane_env  # noqa: F401  (registers the env ids)
-from agents.controllers import FastShapedController
-from agents.residual import (N_INPUTS, FeedforwardResidual, ResidualPredictor, compose, make_feedforward,
+from agents.control.controllers import FastShapedController
+from agents.learning.residual_policy import (N_INPUTS, FeedforwardResidual, ResidualPredictor, compose, make_feedforward,
                              residual_inputs)
 
 

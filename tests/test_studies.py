@@ -11,7 +11,7 @@ import pytest
 
 from crane_env import ConstantSpeedProfile, CraneParams, TrapezoidalProfile, simulate
 from crane_env import studies
-from crane_env.paper_model import paper_simulate
+from crane_env.physics.paper_equations import paper_simulate
 
 G = 9.81
 

@@ -17,7 +17,7 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import crane_env  # noqa: F401
-from agents.learned import fine_features, load_policy
+from agents.learning.policy import fine_features, load_policy
 
 ROOT = Path(__file__).resolve().parents[1]
 spec = importlib.util.spec_from_file_location("train_script", ROOT / "train.py")
@@ -152,11 +152,11 @@ def test_load_policy_on_the_run_folder_predicts_what_the_trained_model_does_on_r
     # The recipe is a residual on the zv_fast feed-forward (FeedforwardResidual): the network sees the raw
     # observation, fine_features and the plan's features, normalised by VecNormalize, and its output is added
     # to the feed-forward's command.
-    from agents.residual import ResidualPredictor
+    from agents.learning.residual_policy import ResidualPredictor
 
     cfg = yaml.safe_load((run / "config.yml").read_text())
     (res_kwargs,) = [next(iter(w.values())) for w in cfg["hyperparams"]["env_wrapper"]
-                     if isinstance(w, dict) and "agents.residual.FeedforwardResidual" in w]
+                     if isinstance(w, dict) and "agents.learning.residual_policy.FeedforwardResidual" in w]
     assert res_kwargs["feedforward"] == "zv_fast"
     ref = ResidualPredictor(**res_kwargs)
     u_ff, inputs, _ = ref.inputs(obs, None, None)

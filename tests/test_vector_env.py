@@ -8,8 +8,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import crane_env
-from crane_env.kernel import F_STATUS, O_TH, OBS_SIZE
-from crane_env.vector_env import INFO_KEYS, LadleCraneVectorEnv
+from crane_env.envs.kernel import F_STATUS, O_TH, OBS_SIZE
+from crane_env.envs.vector_env import INFO_KEYS, LadleCraneVectorEnv
 
 # Short episodes on short rails, with randomised rope, payload, target and swing: within 130 steps every kind of
 # episode end happens (delivery, time limit) and resets are interleaved differently across the sub-envs.
@@ -140,7 +140,7 @@ def test_a_physics_failure_ends_only_that_crane_and_matches_the_single_env():
 
 
 def test_kernel_chooser_follows_the_faster_kernel_with_bounded_probing():
-    from crane_env.vector_env import _KernelChooser
+    from crane_env.envs.vector_env import _KernelChooser
 
     clock = [0.0]
     cost = {"serial": 2.0, "parallel": 0.2}
@@ -250,7 +250,7 @@ def _dummy(n, env_id="LadleCraneRandom-v0", **kw):
 
 @pytest.mark.parametrize("full_info", [False, True])
 def test_sb3_adapter_matches_dummy_vec_env_over_monitored_single_envs(full_info):
-    from agents.vec_env import BatchedCraneVecEnv, make_batched_vec_env
+    from agents.learning.sb3_vec_env import BatchedCraneVecEnv, make_batched_vec_env
 
     n = 5
     kw = dict(KW, episode_time_limit=3.0)
@@ -300,7 +300,7 @@ def test_sb3_adapter_seed_attrs_methods_and_wrappers():
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from agents.vec_env import make_batched_vec_env
+    from agents.learning.sb3_vec_env import make_batched_vec_env
 
     env = make_batched_vec_env(3, env_id="LadleCraneRandom-v0")
     assert env.seed(4) == [4, 5, 6]
@@ -359,7 +359,7 @@ def test_ppo_learns_256_steps_on_the_batched_env():
     import torch
     from stable_baselines3 import PPO
 
-    from agents.vec_env import make_batched_vec_env
+    from agents.learning.sb3_vec_env import make_batched_vec_env
 
     torch.set_num_threads(1)
     env = make_batched_vec_env(4, seed=0, env_kwargs=dict(episode_time_limit=3.0))

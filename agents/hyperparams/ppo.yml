@@ -4,7 +4,7 @@
 #       --conf-file agents/hyperparams/ppo.yml
 # The LadleCrane-v0 section is the recipe of the shipped policy (agents/policies/ppo.json records the exact
 # train.py and export commands); docs/training.md explains every choice.  The policy is a residual on a
-# feed-forward move (agents.residual.FeedforwardResidual): the ZV-shaped trapezoid on the shortest ramps within
+# feed-forward move (agents.learning.residual_policy.FeedforwardResidual): the ZV-shaped trapezoid on the shortest ramps within
 # a_max ("zv_fast") is planned at episode start, and the network adds up to +-a_max to its command, at a price on
 # the correction (residual_penalty).
 # Training episodes are randomised (rope 3-12 m, payload mass, target, initial swing: crane_env.RANDOMIZED_KWARGS),
@@ -38,14 +38,14 @@ LadleCrane-v0: &ladlecrane
     episode_time_limit: 40.0
     final_error_weight: 0.0
   env_wrapper:
-    - agents.learned.TargetMix:
+    - agents.learning.policy.TargetMix:
         p_rail_end: 0.25
-    - agents.residual.FeedforwardResidual:
+    - agents.learning.residual_policy.FeedforwardResidual:
         feedforward: zv_fast
         residual_scale: 1.0
         residual_penalty: 5.0
   vec_env_wrapper:
-    - agents.learned.SettleShaping:
+    - agents.learning.policy.SettleShaping:
         arrive_weight: 1.0
         swing_weight: 0.03
         distance_scale: 2.0

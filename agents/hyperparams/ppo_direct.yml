@@ -36,15 +36,15 @@ LadleCrane-v0: &ladlecrane
     episode_time_limit: 40.0
     final_error_weight: 0.0
   env_wrapper:
-    - agents.learned.TargetMix:
+    - agents.learning.policy.TargetMix:
         p_rail_end: 0.25
   vec_env_wrapper:
-    - agents.learned.FineFeatures:
+    - agents.learning.policy.FineFeatures:
         position_scale: 0.25
         speed_scale: 0.1
         offset_scale: 0.02
         offset_rate_scale: 0.02
-    - agents.learned.SettleShaping:
+    - agents.learning.policy.SettleShaping:
         arrive_weight: 1.0
         swing_weight: 0.1
         distance_scale: 2.0

@@ -1,6 +1,6 @@
 """A quick check of controllers and policies against the issue's targets (the scratch checks of docs/training.md).
 
-    python tools/policy_check.py SPEC[,SPEC...] [N_EPISODES] [PHYSICS_DT] [SEED]
+    python -m agents.learning.policy_check SPEC[,SPEC...] [N_EPISODES] [PHYSICS_DT] [SEED]
 
 SPEC: a baseline name (``zv_fast``, ``lqr``, ...), a shipped policy name (``ppo``, ``ppo_direct``) or a run folder
 or model file.  Prints, per controller: on the nominal move the transfer time (within 0.02 m of the target for
@@ -18,8 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 
 def main(argv=None) -> int:
@@ -27,8 +25,8 @@ def main(argv=None) -> int:
     if not argv or argv[0] in ("-h", "--help"):
         print(__doc__)
         return 0
-    from agents.controllers import baseline_controllers
-    from crane_env.metrics import episode_metrics
+    from agents.control.controllers import baseline_controllers
+    from agents.evaluation.metrics import episode_metrics
     from evaluate import NOMINAL, random_scenarios, run_episode, run_episodes
 
     specs = argv[0].split(",")

@@ -205,7 +205,7 @@ def unscaled_rows(n_modes: int, nonlinear: bool = True):
 
 @functools.lru_cache(maxsize=None)
 def residual_rows(n_modes: int, nonlinear: bool = True):
-    """The residual rows in the scaling of ``crane_env.model.residual``.
+    """The residual rows in the scaling of ``crane_env.physics.equations.residual``.
 
     Beam rows and the cabin row are Lagrange's equations as they come (newtons); the swing row is divided by
     s m_p l_p, so it reads l th'' + A cos th + (g - u) sin th (nonlinear) or l th'' + A + g th (linearised).
@@ -253,7 +253,7 @@ def _residual_callable(n_modes: int, nonlinear: bool):
 
 def residual_function(n_modes: int, nonlinear: bool = True):
     """A numeric residual f(params, x_c, v_c, a_c, y, dy, ddy) -> ndarray, same rows and scaling as
-    ``crane_env.model.residual`` (but computed from the sympy derivation)."""
+    ``crane_env.physics.equations.residual`` (but computed from the sympy derivation)."""
     fn = _residual_callable(n_modes, nonlinear)
 
     def residual(params, x_c, v_c, a_c, y, dy, ddy):

@@ -2,7 +2,7 @@
 
 ``gymnasium.make_vec("LadleCrane-v0", num_envs=B, vectorization_mode="vector_entry_point")`` builds it.  There is
 no second copy of the physics: a control step of all B cranes is ONE call of
-:func:`crane_env.kernel.env_step_serial` (small B) or :func:`crane_env.kernel.env_step_parallel` (threads over
+:func:`crane_env.envs.kernel.env_step_serial` (small B) or :func:`crane_env.envs.kernel.env_step_parallel` (threads over
 the batch, from ``parallel_threshold`` cranes on), the same compiled code ``LadleCraneEnv`` runs with a batch of
 one.  Resets reuse ``LadleCraneEnv.reset`` itself: one internal ``LadleCraneEnv`` (``self.prototype``) validates the
 arguments and resets one row at a time with that row's own random generator, and its kernel row is copied into
@@ -73,7 +73,7 @@ from .kernel import (
     state_size,
     work_array,
 )
-from .params import packed_size
+from ..physics.params import packed_size
 
 __all__ = ["DEFAULT_PARALLEL_THRESHOLD", "INFO_KEYS", "LadleCraneVectorEnv"]
 

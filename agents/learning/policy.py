@@ -8,7 +8,7 @@
     policy = load_policy("runs/ppo_x/best_model.zip") # a model file (its normalisation is found beside it)
     action, state = policy.predict(obs, state, episode_start)  # obs straight from gymnasium.make("LadleCrane-v0")
 
-A residual policy (trained under :class:`agents.residual.FeedforwardResidual`, like the shipped "ppo") adds its
+A residual policy (trained under :class:`agents.learning.residual_policy.FeedforwardResidual`, like the shipped "ppo") adds its
 network's output to a feed-forward plan that travels in ``state``: pass the returned state back, and
 ``state=None`` or ``episode_start=True`` at an episode's start.
 
@@ -227,7 +227,7 @@ class LearnedPolicy:
                                else _feature_kwargs(self.metadata, model.observation_space.shape))
         self.residual = None
         if self.residual_kwargs is not None:
-            from .residual import ResidualPredictor
+            from .residual_policy import ResidualPredictor
 
             limits = {k: self.env_kwargs[k] for k in ("max_acceleration", "max_speed", "control_dt")
                       if k in self.env_kwargs}
@@ -239,12 +239,12 @@ class LearnedPolicy:
     def normalize_obs(self, obs) -> np.ndarray:
         """Raw observation(s) -> what the network was trained on: :func:`fine_features` if it was trained with
         them, then the frozen VecNormalize statistics.  For a residual policy the argument is already the
-        network's 17 inputs (:func:`agents.residual.residual_inputs`: they need the plan's state) and only the
+        network's 17 inputs (:func:`agents.learning.residual_policy.residual_inputs`: they need the plan's state) and only the
         statistics are applied."""
         obs = np.asarray(obs, dtype=np.float32)
         if self.residual is not None and obs.shape[-1:] != self.observation_space.shape:
             raise ValueError(f"LearnedPolicy.normalize_obs: a residual policy takes its {self.observation_space.shape} "
-                             f"network inputs here (agents.residual.residual_inputs), got shape {obs.shape}")
+                             f"network inputs here (agents.learning.residual_policy.residual_inputs), got shape {obs.shape}")
         if self.feature_kwargs is not None:
             obs = fine_features(obs, **self.feature_kwargs)
         if self._vn is None or not self._vn.norm_obs:
@@ -254,7 +254,7 @@ class LearnedPolicy:
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action(s) for raw observation(s) of shape (9,) or (n, 9); returns ``(action, state)``.
 
-        A residual policy (trained under :class:`agents.residual.FeedforwardResidual`) keeps its feed-forward
+        A residual policy (trained under :class:`agents.learning.residual_policy.FeedforwardResidual`) keeps its feed-forward
         plan in ``state``: pass back the state it returned, and ``episode_start`` (or ``state=None``) at the
         start of an episode, as SB3's ``evaluate_policy`` does."""
         if self.residual is None:
@@ -395,7 +395,7 @@ def __getattr__(name):
         return _settle_shaping_class()
     if name == "FineFeatures":
         return _fine_features_class()
-    raise AttributeError(f"module 'agents.learned' has no attribute {name!r}")
+    raise AttributeError(f"module 'agents.learning.policy' has no attribute {name!r}")
 
 
 _FINE = None
@@ -488,7 +488,7 @@ def _settle_shaping_class():
 
         * ``swing_speed_scale`` (default None: the swing is priced at every speed) limits the swing price to a
           trolley at (or near) rest: it is multiplied by exp(-|v| / swing_speed_scale).  For a residual policy
-          on a time-optimal feed-forward (:mod:`agents.residual`), whose bang-coast-bang ramps swing the payload
+          on a time-optimal feed-forward (:mod:`agents.learning.residual_policy`), whose bang-coast-bang ramps swing the payload
           freely between their pulses on purpose, a price at every speed makes a slower, gentler move as good
           as the fast one; a stopped trolley still pays for what the evaluation measures, the swing left after
           the stop, wherever it stops (a price gated on the distance to the target instead taught the policy to

@@ -1,13 +1,13 @@
 """Residual learning on a feed-forward move: the policy adds a correction to a planned acceleration.
 
 The shipped PPO (``agents/policies/ppo.zip``) is trained this way.  A classical open-loop controller (by default
-:class:`agents.controllers.FastShapedController` with a ZV shaper, ``"zv_fast"``) plans the move at episode
+:class:`agents.control.controllers.FastShapedController` with a ZV shaper, ``"zv_fast"``) plans the move at episode
 start from the observed distance and rope length; at every control step the action sent to the crane is
 
     a = clip(u_ff + residual_scale * u_rl, -1, 1)          (fractions of a_max)
 
 with u_ff the plan's acceleration command for this step and u_rl in [-1, 1] the network's output.  The
-network sees the 9 raw observations, the 4 :func:`agents.learned.fine_features`, and 4 features of the plan
+network sees the 9 raw observations, the 4 :func:`agents.learning.policy.fine_features`, and 4 features of the plan
 (:func:`plan_features`): the feed-forward command u_ff it is about to be added to, the trolley's position and
 speed relative to the plan, and the time left in the plan.  Feedback (swing damping, initial swing, the last
 centimetres, holding still after arrival) is the network's job; the feed-forward gives it the time-optimal
@@ -41,7 +41,7 @@ _PLAN_SCALES = {"position": 0.25, "speed": 0.1, "time": 10.0}
 def make_feedforward(name: str, **limits):
     """The feed-forward controller called ``name`` (one of :data:`FEEDFORWARDS`) for the env limits
     ``limits`` (max_acceleration, max_speed, control_dt)."""
-    from .controllers import baseline_controllers
+    from ..control.controllers import baseline_controllers
 
     if name not in FEEDFORWARDS:
         raise ValueError(f"FeedforwardResidual.feedforward = {name!r} must be one of {list(FEEDFORWARDS)}")
@@ -80,7 +80,7 @@ def residual_inputs(feedforward, obs, state, starts):
 
     ``state`` is the feed-forward's per-env state (None: all start), ``starts`` a bool array of episode starts.
     """
-    from .learned import fine_features
+    from .policy import fine_features
 
     o = np.asarray(obs, dtype=np.float64).reshape(-1, 9)
     n = o.shape[0]

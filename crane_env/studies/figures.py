@@ -7,8 +7,8 @@ Run from the repository root::
     python -m crane_env.studies --only fig05_06,fig14 --jobs 2
     python -m crane_env.studies --quick --out /tmp/studies   # coarser steps, fewer runs: seconds
 
-Each study is a set of independent simulation *cases* (one :func:`crane_env.simulate` run, or one run of the
-paper's formulation in :mod:`crane_env.paper_model`); all cases of the selected studies run in parallel in a
+Each study is a set of independent simulation *cases* (one :func:`crane_env.physics.simulate` run, or one run of the
+paper's formulation in :mod:`crane_env.physics.paper_equations`); all cases of the selected studies run in parallel in a
 process pool (``--jobs``, default ``os.cpu_count()``), then each study draws its figure(s) and returns its key
 numbers.  The numbers go to ``studies.json``; the comparison table of ``docs/paper-comparison.md`` is rendered from
 them (between ``<!-- BEGIN GENERATED: name -->`` / ``<!-- END GENERATED: name -->`` markers).
@@ -33,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import CraneParams
-from .profiles import ConstantSpeedProfile, TrapezoidalProfile
-from .simulate import simulate, trolley_grid
+from ..physics.params import CraneParams
+from ..physics.profiles import ConstantSpeedProfile, TrapezoidalProfile
+from ..physics.simulate import simulate, trolley_grid
 
 __all__ = ["STUDIES", "Case", "Study", "main", "moving_force_midspan", "pendulum_reference", "run_case",
            "run_studies", "swing_period"]
@@ -69,7 +69,7 @@ def phase_times(profile: TrapezoidalProfile) -> tuple[float, float, float]:
 # Cases and the worker
 @dataclass(frozen=True)
 class Case:
-    """One simulation: ``model`` "ours" (crane_env.simulate) or "paper" (crane_env.paper_model.paper_simulate)."""
+    """One simulation: ``model`` "ours" (crane_env.physics.simulate) or "paper" (crane_env.physics.paper_equations.paper_simulate)."""
 
     key: str
     params: CraneParams
@@ -90,7 +90,7 @@ def run_case(case: Case) -> tuple[str, dict]:
         r = simulate(case.params, case.profile, case.t_end, case.dt, initial_state=case.initial_state,
                      initial_swing_angle=case.initial_swing_angle)
     elif case.model == "paper":
-        from .paper_model import paper_simulate
+        from ..physics.paper_equations import paper_simulate
 
         r = paper_simulate(case.params, case.profile, case.t_end, case.dt, initial_state=case.initial_state,
                            initial_swing_angle=case.initial_swing_angle, damping_factor=case.damping_factor)
@@ -107,7 +107,7 @@ def _warm_up() -> None:
     """Load (or compile) the numba kernels once, before the pool forks, so workers inherit them."""
     p = CraneParams(n_modes=2)
     simulate(p, paper_profile(1.2), 0.01, 1e-3)
-    from .paper_model import paper_simulate
+    from ..physics.paper_equations import paper_simulate
 
     paper_simulate(p, paper_profile(1.2), 0.01, 1e-3)
 
@@ -132,7 +132,7 @@ def moving_force_midspan(params: CraneParams, force: float, speed: float, t: np.
 def pendulum_reference(profile, t_end: float, dt: float, rope_length: float, gravity: float = 9.81,
                        theta0: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Swing angle of a linear pendulum on a rigid support, l th'' + g th = -a_c(t), exact for the trolley's
-    piecewise-constant acceleration on the time grid of :func:`crane_env.simulate.trolley_grid`."""
+    piecewise-constant acceleration on the time grid of :func:`crane_env.physics.simulate.trolley_grid`."""
     t, _, _, a_seg = trolley_grid(profile, t_end, dt)
     w = math.sqrt(gravity / rope_length)
     c, s = math.cos(w * dt), math.sin(w * dt)

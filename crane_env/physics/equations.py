@@ -25,7 +25,7 @@ acceleration::
 R_th = l th'' + a_c + g th.  Without a cabin (m_d = 0) the cabin row is r'' = 0.
 
 Every function takes the packed parameter vector of :meth:`CraneParams.packed` and works on one crane; the
-drivers in :mod:`crane_env.kernel` loop them over a batch.
+drivers in :mod:`crane_env.envs.kernel` loop them over a batch.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import cached_njit
 
 from .newmark import newmark_correct, newmark_predict
 from .params import (
@@ -70,7 +70,7 @@ STATUS_NOT_CONVERGED = -1
 STATUS_NON_FINITE = -2
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def mode_values(x, beam_length, n, work):
     """phi_i(x) = sin(i pi x / l_b) and its first two x-derivatives, i = 1..n, into work[0:n], work[n:2n] and
     work[2n:3n] (angle-addition recurrence: two libm calls for all modes)."""
@@ -90,12 +90,12 @@ def mode_values(x, beam_length, n, work):
 WORK_PER_MODE = 9  # phi, dphi, ddphi, e, 1/Dg, and four predictor/residual vectors of length n + 2
 
 
-@njit(cache=True)
+@cached_njit
 def work_size(n):
     return 5 * n + 4 * (n + 2)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta, cached=False):
     """Residual R at (y, dy, ddy) into ``res``, and the Newton correction delta = -J^-1 R into ``delta``.
 
@@ -207,7 +207,7 @@ def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta,
     delta[n + 1] = (-r_r - md * t_proj) / jrr
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def initial_acceleration(pk, xc, vc, ac, y, dy, ddy, work):
     """Solve the equations of motion for ddy at the state (y, dy) and trolley kinematics (x_c, v_c, a_c).
 
@@ -225,7 +225,7 @@ def initial_acceleration(pk, xc, vc, ac, y, dy, ddy, work):
         ddy[i] = delta[i]
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def newmark_substep(pk, xc, vc, ac, y, dy, ddy, dt, beta, gamma, tol, max_iter, work):
     """One Newmark step of the crane to a trolley state (x_c, v_c, a_c) at the end of the step.
 
@@ -262,7 +262,7 @@ def newmark_substep(pk, xc, vc, ac, y, dy, ddy, dt, beta, gamma, tol, max_iter, 
     return STATUS_NOT_CONVERGED
 
 
-@njit(cache=True)
+@cached_njit
 def static_state(pk, xc, swing_angle, y, dy):
     """Static equilibrium with the trolley parked at x_c: beam deflected under the loads, cabin spring stretched
     by m_d g / k_d, payload at ``swing_angle`` (0: hanging at rest), all velocities zero."""
@@ -281,7 +281,7 @@ def static_state(pk, xc, swing_angle, y, dy):
         dy[i] = 0.0
 
 
-@njit(cache=True)
+@cached_njit
 def quasi_static_midspan(pk, xc):
     """Static midspan deflection [m] with the loads where they are now (trolley at x_c): the reference from which
     the 'dynamic' part of the deflection is measured."""

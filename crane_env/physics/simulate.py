@@ -12,12 +12,46 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernel import simulate_kernel
-from .model import midspan_shape, static_state, work_size  # noqa: F401
+from ._jit import cached_njit
+from .equations import initial_acceleration, midspan_shape, newmark_substep, static_state, work_size
 from .newmark import NewmarkConvergenceError
-from .params import CraneParams
+from .params import P_NMODES, CraneParams
 
 __all__ = ["SimulationResult", "simulate", "trolley_grid"]
+
+
+@cached_njit
+def simulate_kernel(pk, xs, vs, accs, dt, beta, gamma, tol, max_iter, y, dy, ddy, out_y, out_dy, out_ddy,
+                    out_iters):
+    """Run the prescribed trolley motion: step k moves it from (xs[k], vs[k]) to (xs[k+1], vs[k+1]) with the
+    constant acceleration accs[k].  Where accs changes, the acceleration state is re-solved at the start of the
+    step (the forcing is discontinuous there), which keeps Newmark second order.  Returns the number of steps
+    completed (len(accs) on success) and writes each step's state into the out arrays (row 0: initial)."""
+    n = int(pk[P_NMODES])
+    m = n + 2
+    work = np.zeros(work_size(n))
+    n_steps = accs.shape[0]
+    initial_acceleration(pk, xs[0], vs[0], accs[0], y, dy, ddy, work)
+    for i in range(m):
+        out_y[0, i] = y[i]
+        out_dy[0, i] = dy[i]
+        out_ddy[0, i] = ddy[i]
+    out_iters[0] = 0
+    for k in range(n_steps):
+        if k > 0 and abs(accs[k] - accs[k - 1]) > 1e-12 * (abs(accs[k]) + 1e-6):  # a corner of the profile
+            initial_acceleration(pk, xs[k], vs[k], accs[k], y, dy, ddy, work)
+            for i in range(m):
+                out_ddy[k, i] = ddy[i]
+        it = newmark_substep(pk, xs[k + 1], vs[k + 1], accs[k], y, dy, ddy, dt, beta, gamma, tol, max_iter, work)
+        if it < 0:
+            out_iters[k + 1] = it
+            return k
+        for i in range(m):
+            out_y[k + 1, i] = y[i]
+            out_dy[k + 1, i] = dy[i]
+            out_ddy[k + 1, i] = ddy[i]
+        out_iters[k + 1] = it
+    return n_steps
 
 
 @dataclass(frozen=True)
@@ -114,7 +148,7 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
 
     Args:
         params: the crane.
-        profile: any object with ``position(t)`` and ``velocity(t)`` (see :mod:`crane_env.profiles`).  Over each
+        profile: any object with ``position(t)`` and ``velocity(t)`` (see :mod:`crane_env.physics.profiles`).  Over each
             step the trolley moves with the constant acceleration (v(t+dt) - v(t)) / dt, which is exact for the
             piecewise-linear speed of a trapezoid whose corners lie on the time grid.
         t_end, dt: duration and Newmark step [s].

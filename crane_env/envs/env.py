@@ -42,7 +42,7 @@ from .kernel import (
     state_size,
     work_array,
 )
-from .params import CraneParams
+from ..physics.params import CraneParams
 from .rewards import DEFAULT_WEIGHTS, WEIGHT_NAMES
 
 __all__ = ["LadleCraneEnv"]
@@ -107,7 +107,7 @@ class LadleCraneEnv(gym.Env):
     | 8   | rope_length          | l_p (varies under randomisation)         | m     | / 10    |
 
     ## Rewards
-    A sum of named terms (see :mod:`crane_env.rewards`), each reported in ``info`` as ``reward_<name>``:
+    A sum of named terms (see :mod:`crane_env.envs.rewards`), each reported in ``info`` as ``reward_<name>``:
     ``progress`` toward the target, ``time``, ``swing`` (integral of theta^2), ``deflection`` (integral of the
     dynamic midspan deflection squared), ``cabin`` (integral of the cabin acceleration squared),
     ``final_error`` (payload distance from the target on the last step), ``delivery`` (bonus on delivery) and
@@ -359,7 +359,7 @@ class LadleCraneEnv(gym.Env):
 
     # ------------------------------------------------------------------------------------------------------
     # The kernel row: how LadleCraneVectorEnv reuses this env's reset and state accessors on its own arrays.
-    #: Names of the kernel arrays of one crane, in the order of :meth:`kernel_row` (see crane_env.kernel).
+    #: Names of the kernel arrays of one crane, in the order of :meth:`kernel_row` (see crane_env.envs.kernel).
     KERNEL_ROW = ("packed_params", "state", "task", "out", "obs", "work")
 
     def kernel_row(self) -> dict[str, np.ndarray]:
@@ -382,7 +382,7 @@ class LadleCraneEnv(gym.Env):
     def kernel_settings(self) -> tuple[np.ndarray, np.ndarray]:
         """Copies of the (control settings, reward weights) arrays that every step of this env passes to the
         kernel: substeps, physics dt, Newmark beta and gamma, Newton tolerance and iterations; the weights in
-        :data:`crane_env.rewards.WEIGHT_NAMES` order."""
+        :data:`crane_env.envs.rewards.WEIGHT_NAMES` order."""
         return self._ctrl.copy(), self._weights.copy()
 
     def physical_state(self) -> dict[str, Any]:

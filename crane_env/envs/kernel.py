@@ -13,9 +13,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
-from .model import (
+from ..physics._jit import cached_njit
+
+from ..physics.equations import (
     mode_values,
     STATUS_NON_FINITE,
     STATUS_NOT_CONVERGED,
@@ -24,7 +26,8 @@ from .model import (
     static_state,
     work_size,
 )
-from .params import P_CABIN, P_G, P_HEADER, P_NMODES, P_PAYLOAD, P_ROPE, P_TROLLEY
+from ..physics.params import P_CABIN, P_G, P_HEADER, P_NMODES, P_PAYLOAD, P_ROPE, P_TROLLEY
+from .spec import OBS_BOUND, OBS_NAMES, OBS_SIZE  # noqa: F401 - the kernel's observation
 from .rewards import N_TERMS, REWARD_TERMS, reward_terms
 
 # ---- state layout ----------------------------------------------------------------------------------------------
@@ -58,19 +61,14 @@ OUT_NAMES = PHYS_NAMES + ("reward",) + tuple("reward_" + t for t in REWARD_TERMS
 F_TERMINATED, F_TRUNCATED, F_STATUS = range(3)  # flags row (int64)
 FLAGS_SIZE = 3
 
-# ---- observation ------------------------------------------------------------------------------------------------
-OBS_NAMES = ("target_error", "trolley_position", "trolley_velocity", "swing_angle", "swing_rate",
-             "midspan_deflection", "midspan_velocity", "cabin_acceleration", "rope_length")
-OBS_SCALES = (10.0, 0.0, 0.0, 0.1, 0.1, 0.05, 0.05, 1.0, 10.0)  # trolley position and speed: see env docs
-OBS_SIZE = len(OBS_NAMES)
-OBS_BOUND = 100.0  # observations are clipped to [-OBS_BOUND, OBS_BOUND] (far outside normal operation)
+# ---- observation: crane_env.envs.spec ------------------------------------------------------------------
 
 # ---- status codes -----------------------------------------------------------------------------------------------
 STATUS_OK = 0
 FAILURE_NAMES = {STATUS_NOT_CONVERGED: "newton_not_converged", STATUS_NON_FINITE: "non_finite_state"}
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _midspan(pk, n, y, offset):
     w = 0.0
     for i in range(0, n, 2):
@@ -78,7 +76,7 @@ def _midspan(pk, n, y, offset):
     return w
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _cabin_acceleration(p, n, ddy):
     """Absolute vertical cabin acceleration d.q'' + r'' [m/s^2, down]."""
     cab = ddy[n + 1]
@@ -87,7 +85,7 @@ def _cabin_acceleration(p, n, ddy):
     return cab
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _quasi_static_from_phi(pk, n, phi):
     mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
     md = pk[P_CABIN]
@@ -99,41 +97,7 @@ def _quasi_static_from_phi(pk, n, phi):
     return w
 
 
-@njit(cache=True)
-def simulate_kernel(pk, xs, vs, accs, dt, beta, gamma, tol, max_iter, y, dy, ddy, out_y, out_dy, out_ddy,
-                    out_iters):
-    """Run the prescribed trolley motion: step k moves it from (xs[k], vs[k]) to (xs[k+1], vs[k+1]) with the
-    constant acceleration accs[k].  Where accs changes, the acceleration state is re-solved at the start of the
-    step (the forcing is discontinuous there), which keeps Newmark second order.  Returns the number of steps
-    completed (len(accs) on success) and writes each step's state into the out arrays (row 0: initial)."""
-    n = int(pk[P_NMODES])
-    m = n + 2
-    work = np.zeros(work_size(n))
-    n_steps = accs.shape[0]
-    initial_acceleration(pk, xs[0], vs[0], accs[0], y, dy, ddy, work)
-    for i in range(m):
-        out_y[0, i] = y[i]
-        out_dy[0, i] = dy[i]
-        out_ddy[0, i] = ddy[i]
-    out_iters[0] = 0
-    for k in range(n_steps):
-        if k > 0 and abs(accs[k] - accs[k - 1]) > 1e-12 * (abs(accs[k]) + 1e-6):  # a corner of the profile
-            initial_acceleration(pk, xs[k], vs[k], accs[k], y, dy, ddy, work)
-            for i in range(m):
-                out_ddy[k, i] = ddy[i]
-        it = newmark_substep(pk, xs[k + 1], vs[k + 1], accs[k], y, dy, ddy, dt, beta, gamma, tol, max_iter, work)
-        if it < 0:
-            out_iters[k + 1] = it
-            return k
-        for i in range(m):
-            out_y[k + 1, i] = y[i]
-            out_dy[k + 1, i] = dy[i]
-            out_ddy[k + 1, i] = ddy[i]
-        out_iters[k + 1] = it
-    return n_steps
-
-
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _rail_end_limit(a, x, v, dt, a_max, edge):
     """In the frame where the rail end lies ahead (+x): keep ``a`` if the trolley neither passes the edge during
     the substep nor ends it unable to stop before the edge at a_max; otherwise brake to stop at the edge."""
@@ -153,7 +117,7 @@ def _rail_end_limit(a, x, v, dt, a_max, edge):
     return min(a, -v / dt)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _trolley_acceleration(cmd, x, v, dt, a_max, v_max, lo, hi):
     """The acceleration the trolley actually takes over one substep: the command, cut by the speed limit and
     then by the rail-end brake, which looks one substep ahead (see LadleCraneEnv's docstring)."""
@@ -168,7 +132,7 @@ def _trolley_acceleration(cmd, x, v, dt, a_max, v_max, lo, hi):
     return a
 
 
-@njit(cache=True)
+@cached_njit
 def _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
     n = int(pk[b, P_NMODES])
     m = n + 2
@@ -271,7 +235,7 @@ def _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work,
     _observe(p, s, tk, ph, obs[b])
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def _observe(p, s, tk, ph, out):
     lb = p[8]
     out[0] = (tk[T_TARGET] - ph[O_X]) / 10.0
@@ -287,21 +251,21 @@ def _observe(p, s, tk, ph, out):
         out[k] = min(OBS_BOUND, max(-OBS_BOUND, out[k]))
 
 
-@njit(cache=True)
+@cached_njit
 def env_step_serial(pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
     """Advance every crane of the batch by one control step (serial loop)."""
     for b in range(state.shape[0]):
         _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup)
 
 
-@njit(cache=True, parallel=True)
+@cached_njit(parallel=True)
 def env_step_parallel(pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
     """Advance every crane of the batch by one control step (threads over the batch)."""
     for b in prange(state.shape[0]):
         _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup)
 
 
-@njit(cache=True)
+@cached_njit
 def env_reset_one(b, pk, state, task, out, obs, x0, swing_angle, work):
     """Static equilibrium at x0 with the payload at ``swing_angle``; fills the outputs for the reset observation."""
     n = int(pk[b, P_NMODES])

@@ -20,7 +20,7 @@ The integrals run over the physics substeps of the control step.
 
 from __future__ import annotations
 
-from numba import njit
+from ..physics._jit import cached_njit
 
 REWARD_TERMS = ("progress", "time", "swing", "deflection", "cabin", "final_error", "delivery", "failure")
 (R_PROGRESS, R_TIME, R_SWING, R_DEFLECTION, R_CABIN, R_FINAL_ERROR, R_DELIVERY, R_FAILURE) = range(8)
@@ -39,7 +39,7 @@ DEFAULT_WEIGHTS = {
 WEIGHT_NAMES = tuple(DEFAULT_WEIGHTS)
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def reward_terms(weights, progress, dt, swing_integral, deflection_integral, cabin_integral, final_error,
                  is_last, delivered_now, failed, out):
     """Fill ``out`` with the named terms and return their sum (the reward)."""

@@ -1,7 +1,7 @@
 """The paper's own formulation of the crane, eqs. (13)-(15) and the Appendix, for side-by-side comparisons.
 
 This module exists only so that ``docs/paper-comparison.md`` can show what the paper's equations give next to
-the corrected model of :mod:`crane_env.model` (derivation and errata: ``docs/model.md``).  The physics core never
+the corrected model of :mod:`crane_env.physics.equations` (derivation and errata: ``docs/model.md``).  The physics core never
 imports it.  It is an independent implementation (its own residual, a dense Newton solve with a finite-difference
 Jacobian, its own Newmark loop), so agreement with the core where the two formulations coincide is a check of
 both.
@@ -34,7 +34,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from ._jit import cached_njit
 
 from .newmark import NewmarkConvergenceError
 from .params import CraneParams
@@ -73,7 +73,7 @@ def paper_packed(params: CraneParams, damping_factor: float = 2.0) -> np.ndarray
     return out
 
 
-@njit(cache=True)
+@cached_njit
 def _modes(pk, xc, modes):
     """phi_i, phi_i', phi_i'' at the trolley (rows 0-2 of ``modes``), i = 1..N."""
     n = int(pk[_N])
@@ -85,7 +85,7 @@ def _modes(pk, xc, modes):
         modes[2, i] = -k * k * modes[0, i]
 
 
-@njit(cache=True)
+@cached_njit
 def _residual(pk, modes, vc, ac, y, dy, ddy, res):
     """Residual of eqs. (13)-(15) (Appendix form), rows: N beam rows [N], swing [m/s^2], cabin [N]; ``modes``
     from :func:`_modes` at the trolley position."""
@@ -132,7 +132,7 @@ def _residual(pk, modes, vc, ac, y, dy, ddy, res):
         res[n + 1] = zdd
 
 
-@njit(cache=True)
+@cached_njit
 def _lu_factor(a, piv):
     """In-place LU factorisation with partial pivoting (row swaps recorded in ``piv``)."""
     m = a.shape[0]
@@ -157,7 +157,7 @@ def _lu_factor(a, piv):
                     a[r, c] -= f * a[col, c]
 
 
-@njit(cache=True)
+@cached_njit
 def _lu_solve(a, piv, b, x):
     """Solve with the factors of :func:`_lu_factor`; ``b`` is overwritten."""
     m = b.shape[0]
@@ -179,7 +179,7 @@ def _lu_solve(a, piv, b, x):
         x[r] = s / a[r, r]
 
 
-@njit(cache=True)
+@cached_njit
 def _newton(pk, xc, vc, ac, y_pred, dy_pred, ddy, cx, cv, tol, max_iter, y, dy):
     """Solve R(y_pred + cx a, dy_pred + cv a, a) = 0 for a (in ``ddy``, updated in place); y, dy on return hold
     the state at the solution.  Returns the iteration count, or -1 (no convergence) / -2 (non-finite).
@@ -234,7 +234,7 @@ def _newton(pk, xc, vc, ac, y_pred, dy_pred, ddy, cx, cv, tol, max_iter, y, dy):
     return -1
 
 
-@njit(cache=True)
+@cached_njit
 def _paper_kernel(pk, xs, vs, accs, dt, beta, gamma, tol, max_iter, y, dy, ddy, out_y, out_dy, out_ddy, iters):
     m = y.shape[0]
     y_pred = np.empty(m)
@@ -309,7 +309,7 @@ def paper_simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3,
                    tol: float = 1e-10, max_iter: int = 25) -> PaperResult:
     """Simulate the paper's formulation (see the module docstring) along a prescribed trolley ``profile``.
 
-    Args mirror :func:`crane_env.simulate`; ``initial_state`` defaults to the paper's ``"zero"``;
+    Args mirror :func:`crane_env.physics.simulate`; ``initial_state`` defaults to the paper's ``"zero"``;
     ``damping_factor`` multiplies the correct modal damping (2.0 = the paper's eq. 13).
     """
     t, x, v, a_seg = validated_grid("paper_simulate", params, profile, t_end, dt, initial_state,

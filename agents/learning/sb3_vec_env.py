@@ -1,4 +1,4 @@
-"""Stable-Baselines3 ``VecEnv`` adapter for the batched :class:`crane_env.vector_env.LadleCraneVectorEnv`.
+"""Stable-Baselines3 ``VecEnv`` adapter for the batched :class:`crane_env.envs.vector_env.LadleCraneVectorEnv`.
 
 SB3 cannot take a Gymnasium vector env: its ``VecEnv`` API resets finished envs immediately, returns only the
 observation from ``reset()``, a list of per-env info dicts from ``step()``, with the last observation of a finished
@@ -35,7 +35,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
-from crane_env.vector_env import LadleCraneVectorEnv
+from crane_env.envs.vector_env import LadleCraneVectorEnv
 
 __all__ = ["BatchedCraneVecEnv", "make_batched_vec_env"]
 
@@ -209,7 +209,7 @@ def make_batched_vec_env(n_envs: int, seed: int | None = None, env_id: str = "La
                          env_kwargs: dict | None = None, *, full_info: bool = False) -> BatchedCraneVecEnv:
     """An SB3 VecEnv of ``n_envs`` cranes stepped together (``train.py --vec batched``).
 
-    ``env_id`` must be registered with ``vector_entry_point="crane_env.vector_env:LadleCraneVectorEnv"``
+    ``env_id`` must be registered with ``vector_entry_point="crane_env.envs.vector_env:LadleCraneVectorEnv"``
     (LadleCrane-v0, LadleCraneRandom-v0); ``env_kwargs`` are LadleCraneEnv arguments (and may include the vector
     env's own ``parallel_threshold`` / ``adaptive_kernel`` / ``max_episode_steps``).  With ``seed``, sub-env i is
     reset with ``seed + i`` at the first reset (as SB3's ``make_vec_env``) and the action space is seeded.

@@ -23,7 +23,7 @@ central difference        1/2    0      2nd order, explicit, stable for omega dt
 Unconditional stability needs ``gamma >= 1/2`` and ``beta >= (gamma + 1/2)^2 / 4`` (the square is missing in the
 paper's eq. 18).  ``gamma > 1/2`` adds numerical damping and drops the order to one.
 
-The compiled crane kernel in :mod:`crane_env.model` uses the predictor/corrector helpers below, with a Newton
+The compiled crane kernel in :mod:`crane_env.physics.equations` uses the predictor/corrector helpers below, with a Newton
 solve specialised to the crane's matrix structure; :class:`Newmark` is the plain-numpy reference for any model.
 """
 
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from numba import njit
+from ._jit import cached_njit
 
 __all__ = ["Newmark", "NewmarkConvergenceError", "SecondOrderSystem", "newmark_correct", "newmark_predict"]
 
@@ -53,7 +53,7 @@ class SecondOrderSystem(Protocol):
     def residual(self, t: float, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray) -> np.ndarray: ...
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def newmark_predict(y, dy, ddy, dt, beta, gamma, y_pred, dy_pred):
     """The parts of y_{n+1} and v_{n+1} known before a_{n+1}: writes them into ``y_pred`` and ``dy_pred``."""
     c_y = dt * dt * (0.5 - beta)
@@ -63,7 +63,7 @@ def newmark_predict(y, dy, ddy, dt, beta, gamma, y_pred, dy_pred):
         dy_pred[i] = dy[i] + c_v * ddy[i]
 
 
-@njit(cache=True, inline="always")
+@cached_njit(inline="always")
 def newmark_correct(y_pred, dy_pred, ddy_new, dt, beta, gamma, y_out, dy_out):
     """y_{n+1} and v_{n+1} from the predictor and a_{n+1}."""
     c_y = beta * dt * dt

@@ -25,10 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from crane_env import CraneParams, StationaryProfile, TrapezoidalProfile, simulate
-from crane_env.kernel import simulate_kernel
-from crane_env.model import static_state
+from crane_env.physics.simulate import simulate_kernel
+from crane_env.physics.equations import static_state
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 # ---- what the paper reports (section: value) -------------------------------------------------------------------
 PAPER = {
@@ -320,7 +319,7 @@ def integrate_rows(rows, S, coords, rates, accels, params: CraneParams, prof, t_
     corners (the trolley acceleration jumps there).  Returns t, Y (2n x steps), the accelerations on the grid."""
     from scipy.integrate import solve_ivp
 
-    import derive_eom as de
+    from . import derivation as de
 
     acc = de.ode_function(rows, S, coords, rates, accels)
     pv = de.param_values(params)
@@ -357,7 +356,7 @@ def paper_equation_effects(n_modes: int = 3, cabin_stiffness: float = 1e8, initi
     move: our equations (simulate, and the sympy rows integrated by scipy) against the paper's (13)-(15) as
     printed and with its errors corrected one at a time.
     initial_state "static" (equilibrium) or "zero" (the paper's §3 start: every coordinate zero)."""
-    import derive_eom as de
+    from . import derivation as de
 
     p = CraneParams(n_modes=n_modes, cabin_stiffness=cabin_stiffness)
     n = n_modes

@@ -28,7 +28,8 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg
 
-from crane_env.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
+from crane_env.envs.spec import NOMINAL_MOVE, OBS_SIZE, decode_observation
+from crane_env.physics.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
 
 __all__ = [
     "BASELINE_NAMES",
@@ -45,20 +46,7 @@ __all__ = [
     "paper_profiles",
 ]
 
-OBS_SIZE = 9
-NOMINAL_ROPE_LENGTH = 5.7
-
-
-def decode_observation(obs, max_speed: float = 1.2) -> dict:
-    """The physical quantities in a (batch of) LadleCrane-v0 observation(s), SI units, each of shape (n,)."""
-    o = np.asarray(obs, dtype=np.float64).reshape(-1, OBS_SIZE)
-    return {
-        "target_error": 10.0 * o[:, 0],          # target - trolley position [m]
-        "trolley_velocity": max_speed * o[:, 2],  # [m/s]
-        "swing_angle": 0.1 * o[:, 3],            # [rad]
-        "swing_rate": 0.1 * o[:, 4],             # [rad/s]
-        "rope_length": 10.0 * o[:, 8],           # [m]
-    }
+NOMINAL_ROPE_LENGTH = NOMINAL_MOVE["rope_length"]
 
 
 def _positive(owner: str, name: str, value) -> float:
@@ -178,7 +166,7 @@ class _OpenLoopProfileController(Controller):
     def plan_table(self, distance: float, rope_length: float):
         """(positions, velocities) of the plan for ``distance`` [m] and ``rope_length`` [m] at the control
         instants t_k = k dt, k = 0 .. K (K dt past the plan's end; beyond it the plan rests at its end).
-        Cached: the open-loop step and :mod:`agents.residual` read these tables."""
+        Cached: the open-loop step and :mod:`agents.learning.residual_policy` read these tables."""
         return _per_instance_cache(self, "_table_cache", self._make_table)(float(distance), float(rope_length))
 
     def _make_table(self, distance: float, rope_length: float):
@@ -198,7 +186,7 @@ class _OpenLoopProfileController(Controller):
             state[i, 2] = self._design_rope_length(float(d["rope_length"][i]))
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, self.max_speed)
+        d = decode_observation(obs, max_speed=self.max_speed)
         self._start_plans(d, state, starts)
         out = np.empty(obs.shape[0])
         dt = self.control_dt
@@ -266,7 +254,7 @@ class TrapezoidController(_OpenLoopProfileController):
 
 class ShapedController(TrapezoidController):
     """The trapezoid of :class:`TrapezoidController` convolved with an input shaper (``"zv"``, ``"zvd"`` or
-    ``"ei"``, :data:`crane_env.profiles.SHAPERS`) tuned to the pendulum frequency sqrt(g / l).
+    ``"ei"``, :data:`crane_env.physics.profiles.SHAPERS`) tuned to the pendulum frequency sqrt(g / l).
 
     Args:
         shaper: "zv" (two impulses, zero residual swing at the design frequency), "zvd" (three, robust to
@@ -321,7 +309,7 @@ class FastShapedController(ShapedController):
 
     :class:`ShapedController` shapes a trapezoid that already accelerates at up to a_max, and the shaper then
     stretches each ramp by its length (half a swing period for ZV).  Here the base trapezoid's ramp time tau is
-    the shortest whose *shaped* acceleration stays within a_max (:func:`crane_env.profiles.fastest_shaped_ramp_time`):
+    the shortest whose *shaped* acceleration stays within a_max (:func:`crane_env.physics.profiles.fastest_shaped_ramp_time`):
     for ZV with tau shorter than half the swing period, a ramp at 2 a_max, so the shaped move accelerates at
     a_max for v_max / (2 a_max), coasts, and accelerates at a_max again half a swing period after it started
     (a two-pulse, bang-coast-bang acceleration).  Nominal move (evaluate.py): within 0.02 m of the target from
@@ -436,7 +424,7 @@ class LQRController(Controller):
         return np.linalg.eigvals(ad - bd @ self.gain(rope_length)[None, :])
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, self.max_speed)
+        d = decode_observation(obs, max_speed=self.max_speed)
         out = np.empty(obs.shape[0])
         vmax = self.max_speed
         for i in range(obs.shape[0]):
@@ -496,7 +484,7 @@ class TrackingLQRController(FastShapedController):
         return acc, states
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, self.max_speed)
+        d = decode_observation(obs, max_speed=self.max_speed)
         self._start_plans(d, state, starts)
         out = np.empty(obs.shape[0])
         vmax, dt = self.max_speed, self.control_dt

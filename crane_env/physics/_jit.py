@@ -1,0 +1,74 @@
+"""``cached_njit``: numba's ``njit`` with an on-disk cache that knows about calls across modules.
+
+numba keys a cached function on the source file that defines it, not on the files of the functions it calls
+(which it compiles into it).  The compiled kernels here call across several modules (the equations of motion,
+the Newmark substep, the reward terms, the step kernel), so a cache keyed on one file would serve stale machine
+code after an edit of another.  ``cached_njit`` gives each of its functions a numba cache whose freshness stamp
+also holds a digest of every module listed in :data:`JIT_SOURCES`: after any of them changes, numba finds the
+stamp changed and compiles afresh (overwriting its own index entry).  No file is deleted and no numba setting
+is touched; functions not made by ``cached_njit`` are unaffected.
+
+``tests/test_layout.py`` checks that every module using ``cached_njit`` is listed here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from functools import lru_cache
+from pathlib import Path
+
+from numba import njit
+from numba.core.caching import FunctionCache
+
+#: The package's modules with compiled code, relative to the ``crane_env`` folder.
+JIT_SOURCES = (
+    "physics/params.py",
+    "physics/layout.py",
+    "physics/newmark.py",
+    "physics/equations.py",
+    "physics/simulate.py",
+    "physics/paper_equations.py",
+    "envs/spec.py",
+    "envs/rewards.py",
+    "envs/kernel.py",
+)
+
+
+@lru_cache(maxsize=1)
+def sources_digest() -> str:
+    """SHA-256 over the sources of :data:`JIT_SOURCES` (missing files count as empty)."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for name in JIT_SOURCES:
+        digest.update(name.encode())
+        try:
+            digest.update((root / name).read_bytes())
+        except OSError:
+            pass
+    return digest.hexdigest()
+
+
+class _DependencyAwareCache(FunctionCache):
+    """numba's per-function cache with the package's source digest added to the freshness stamp."""
+
+    def __init__(self, py_func):
+        super().__init__(py_func)
+        f = self._cache_file
+        f._source_stamp = (f._source_stamp, sources_digest())
+
+
+def cached_njit(*args, **options):
+    """``numba.njit(**options)`` with the dependency-aware disk cache (use instead of ``cache=True``)."""
+    options.pop("cache", None)
+
+    def decorate(func):
+        dispatcher = njit(**options)(func)
+        try:
+            dispatcher._cache = _DependencyAwareCache(dispatcher.py_func)
+        except RuntimeError:  # no writable cache location: compile in memory, as numba itself would
+            pass
+        return dispatcher
+
+    if args and callable(args[0]):
+        return decorate(args[0])
+    return decorate
