@@ -11,9 +11,9 @@
 
 Targets (issue 2): LadleCrane-v0 / Pendulum-v1 >= 1.0; simulate() of the scenario < 0.5 s.
 
-Writes the printed report to docs/benchmarks.md as well (with the date, nproc and the versions).
+Prints the report (with the date, nproc and the versions); writes it only where asked.
 
-    .venv/bin/python benchmarks/bench_env.py              # full run, writes docs/benchmarks.md
+    .venv/bin/python benchmarks/bench_env.py --output docs/benchmarks.md --update-readme   # the committed figures
     .venv/bin/python benchmarks/bench_env.py --quick      # fewer repetitions, print only
 """
 
@@ -37,8 +37,8 @@ import numpy as np
 
 import crane_env  # noqa: F401  (registers LadleCrane-v0)
 from crane_env import CraneParams, TrapezoidalProfile, simulate
+from crane_env.docblocks import update_readme_block
 
-ROOT = Path(__file__).resolve().parents[1]
 ENV_IDS = ("Pendulum-v1", "LadleCrane-v0")
 SCENARIO = dict(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
 T_END, DT = 25.0, 1e-3
@@ -171,12 +171,12 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=20000, help="env steps per repetition")
     ap.add_argument("--reps", type=int, default=7, help="repetitions of each env and of simulate()")
     ap.add_argument("--subprocess-reps", type=int, default=3, help="fresh-process runs (warm and cold cache)")
-    ap.add_argument("--quick", action="store_true", help="fewer repetitions; print only")
-    ap.add_argument("--output", default=str(ROOT / "docs" / "benchmarks.md"))
-    ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="fewer repetitions")
+    ap.add_argument("--output", type=Path, default=None, help="write the report here too (e.g. docs/benchmarks.md)")
+    ap.add_argument("--update-readme", action="store_true", help="write the summary into README.md's block bench_env")
     args = ap.parse_args(argv)
     if args.quick:
-        args.steps, args.reps, args.subprocess_reps, args.no_write = 5000, 3, 1, True
+        args.steps, args.reps, args.subprocess_reps = 5000, 3, 1
 
     envs = bench_envs(args.steps, args.reps)
     sims = bench_simulate(args.reps)
@@ -258,14 +258,11 @@ def main(argv=None) -> int:
     ]
     text = "\n".join(lines)
     print(text)
-    if not args.no_write:
-        out = Path(args.output)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text)
-        print(f"wrote {out}", file=sys.stderr)
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        from readme_block import update_readme_block
-
+    if args.output is not None:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(text)
+        print(f"wrote {args.output}", file=sys.stderr)
+    if args.update_readme:
         summary = text.split("## Summary", 1)[1]
         if update_readme_block("bench_env", summary + "\n(from `benchmarks/bench_env.py`, full report in "
                                "[docs/benchmarks.md](docs/benchmarks.md))"):

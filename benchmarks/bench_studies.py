@@ -20,8 +20,6 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 
 def _run(args: list[str]) -> tuple[float, dict]:
     from crane_env import studies
@@ -43,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     from crane_env import studies
 
-    studies._warm_up()
+    studies.warm_up()
     warm = time.perf_counter() - t0
     rows = [("kernel load/compile + imports", warm, None)]
     for label, extra in (("full set", []), ("--quick", ["--quick"])):

@@ -1,7 +1,8 @@
 #!/usr/bin/env python
 """PPO training speed on LadleCrane-v0 beside Pendulum-v1, measured side by side in one run.
 
-    python benchmarks/bench_training.py                 # prints the table, writes docs/training_benchmark.md
+    python benchmarks/bench_training.py                 # prints the table
+    python benchmarks/bench_training.py --out docs/training_benchmark.md   # and writes it there
     python benchmarks/bench_training.py --reps 5 --steps 32768 --threads-compare --batched
 
 Both envs are trained with the same PPO settings (SB3 defaults: MlpPolicy 64x64, n_epochs 10; here n_steps 256,
@@ -29,8 +30,6 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 
 def make_venv(env_id: str, n_envs: int, seed: int, vec: str = "dummy"):
@@ -85,8 +84,7 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=1, help="torch threads for the main comparison")
     p.add_argument("--threads-compare", action="store_true", help="also LadleCrane-v0 with 1 vs 2 torch threads")
     p.add_argument("--batched", action="store_true", help="also LadleCrane-v0 through the batched vector env")
-    p.add_argument("--out", type=Path, default=ROOT / "docs" / "training_benchmark.md")
-    p.add_argument("--no-write", action="store_true", help="print only")
+    p.add_argument("--out", type=Path, default=None, help="write the table here too (e.g. docs/training_benchmark.md)")
     args = p.parse_args(argv)
     for name in ("n_envs", "steps", "reps", "threads"):
         if getattr(args, name) < 1:
@@ -189,7 +187,7 @@ def main(argv=None) -> int:
     text = "\n".join(lines)
     print()
     print(text)
-    if not args.no_write:
+    if args.out is not None:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(text)
         print(f"wrote {args.out}")

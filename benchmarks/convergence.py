@@ -12,10 +12,10 @@ converged reference at dt = 1e-4 s, and for n_modes = 1 ... 12 at dt = 1e-3 s
 against N = 20.  It also checks the reference itself against dt = 5e-5 s, and reports what LadleCrane-v0 shows at
 its defaults (physics_dt = 0.02 s, the state sampled every control step of 0.1 s).
 
-Writes docs/convergence.md (tables and conclusions, generated from the numbers) and prints the same text.
+Prints the tables and conclusions (generated from the numbers); writes them only where asked.
 
-    .venv/bin/python benchmarks/convergence.py            # writes docs/convergence.md
-    .venv/bin/python benchmarks/convergence.py --no-write # print only
+    .venv/bin/python benchmarks/convergence.py                                # print only
+    .venv/bin/python benchmarks/convergence.py --output docs/convergence.md   # and write the committed report
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ import gymnasium as gym
 import numpy as np
 
 import crane_env  # noqa: F401  (registers LadleCrane-v0)
+from agents.evaluation.metrics import time_rms
 from crane_env import CraneParams, TrapezoidalProfile, simulate
 
-ROOT = Path(__file__).resolve().parents[1]
 PROFILE = TrapezoidalProfile(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
 T_END = 30.0
 DTS = (0.05, 0.04, 0.025, 0.02, 0.01, 0.005, 0.001)
@@ -73,7 +73,7 @@ def quasi_static_midspan(params: CraneParams, x: np.ndarray) -> np.ndarray:
 def metrics(t, x, swing, midspan, cabin, params) -> dict[str, float]:
     dyn = midspan - quasi_static_midspan(params, x)
     # RMS over time by the trapezoidal rule, so that it is independent of the sampling step
-    rms = math.sqrt(np.trapezoid(cabin**2, t) / (t[-1] - t[0]))
+    rms = time_rms(t, cabin)
     return {"swing": float(np.abs(swing).max()), "midspan": float(midspan.max()), "dynamic": float(np.abs(dyn).max()),
             "cabin_peak": float(np.abs(cabin).max()), "cabin_rms": rms}
 
@@ -122,8 +122,7 @@ def table(rows, ref, first_header, ref_label) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--output", default=str(ROOT / "docs" / "convergence.md"))
-    ap.add_argument("--no-write", action="store_true", help="print only")
+    ap.add_argument("--output", type=Path, default=None, help="write the report here too (e.g. docs/convergence.md)")
     args = ap.parse_args(argv)
 
     p = CraneParams()
@@ -219,11 +218,10 @@ def main(argv=None) -> int:
     ]
     text = "\n".join(lines)
     print(text)
-    if not args.no_write:
-        out = Path(args.output)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(text)
-        print(f"wrote {out}", file=sys.stderr)
+    if args.output is not None:
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        args.output.write_text(text)
+        print(f"wrote {args.output}", file=sys.stderr)
     return 0
 
 

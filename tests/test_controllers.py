@@ -1,8 +1,6 @@
 """Each classical controller's defining property, in LadleCrane-v0 itself."""
 
 import math
-import sys
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -13,10 +11,9 @@ from agents import LQRController, ShapedController, TrapezoidController, ZeroCon
 from agents.control.controllers import baseline_controllers, decode_observation
 from crane_env import LadleCraneEnv
 from agents.evaluation.metrics import episode_metrics
+from agents.evaluation.runner import run_episode
+from agents.evaluation.scenarios import NOMINAL
 from crane_env.physics.profiles import residual_vibration
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from evaluate import NOMINAL, run_episode  # noqa: E402
 
 
 def _run_control_rate(ctrl, steps, **env_kw):

@@ -5,8 +5,6 @@ Symbolic work is cached at module scope (lru_cache in derive_eom), N <= 3.
 """
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -63,7 +61,7 @@ def test_model_residual_equals_lagrange_derivation(n_modes):
         p = random_params(rng, n_modes)
         xc, vc, ac, y, dy, ddy = random_state(rng, p)
         sym = f(p, xc, vc, ac, y, dy, ddy)
-        num = model.residual(p, xc, vc, ac, y, dy, ddy)
+        num = model.eom_residual(p, xc, vc, ac, y, dy, ddy)
         assert np.all(np.abs(num) > 0)
         assert_rows_close(sym, num, n_modes)
 
@@ -75,7 +73,7 @@ def test_table1_defaults_agree_too(n_modes):
     f = de.residual_function(n_modes)
     rng = np.random.default_rng(7)
     xc, vc, ac, y, dy, ddy = random_state(rng, p)
-    assert_rows_close(f(p, xc, vc, ac, y, dy, ddy), model.residual(p, xc, vc, ac, y, dy, ddy), n_modes)
+    assert_rows_close(f(p, xc, vc, ac, y, dy, ddy), model.eom_residual(p, xc, vc, ac, y, dy, ddy), n_modes)
 
 
 def test_no_payload_and_no_cabin_remove_those_bodies():
@@ -87,7 +85,7 @@ def test_no_payload_and_no_cabin_remove_those_bodies():
     p = random_params(rng, n).replace(payload_mass=0.0, cabin_mass=0.0)
     xc, vc, ac, y, dy, ddy = random_state(rng, p)
     sym = f(p, xc, vc, ac, y, dy, ddy)
-    num = model.residual(p, xc, vc, ac, y, dy, ddy)
+    num = model.eom_residual(p, xc, vc, ac, y, dy, ddy)
     np.testing.assert_allclose(sym[:n + 1], num[:n + 1], rtol=1e-9, atol=1e-9 * np.abs(num[:n]).max())
     assert num[n + 1] == ddy[n + 1]  # the documented placeholder row r'' = 0
 
@@ -139,7 +137,7 @@ def test_linear_variant_is_lagrange_of_the_second_order_lagrangian(n_modes):
         rng = np.random.default_rng(500 + seed)
         p = random_params(rng, n_modes, nonlinear=False)
         xc, vc, ac, y, dy, ddy = random_state(rng, p)
-        assert_rows_close(f(p, xc, vc, ac, y, dy, ddy), model.residual(p, xc, vc, ac, y, dy, ddy), n_modes)
+        assert_rows_close(f(p, xc, vc, ac, y, dy, ddy), model.eom_residual(p, xc, vc, ac, y, dy, ddy), n_modes)
 
 
 def test_linear_variant_matches_the_documented_equations():
@@ -162,9 +160,9 @@ def test_linear_variant_matches_the_documented_equations():
         p.rope_length * thdd + ac + p.gravity * th,
         cab + p.cabin_damping * rd + p.cabin_stiffness * r,
     ]
-    assert_rows_close(expect, model.residual(p, xc, vc, ac, y, dy, ddy), n)
+    assert_rows_close(expect, model.eom_residual(p, xc, vc, ac, y, dy, ddy), n)
     # and the nonlinear model differs from it at this state (so the check above can fail)
-    nl = model.residual(p.replace(nonlinear=True), xc, vc, ac, y, dy, ddy)
+    nl = model.eom_residual(p.replace(nonlinear=True), xc, vc, ac, y, dy, ddy)
     assert abs(nl[n] - expect[n]) > 1e-3
 
 

@@ -274,12 +274,12 @@ def test_reset_options_fix_the_randomised_quantities():
 
 @pytest.mark.parametrize("options, match", [
     ({"rope": 8.0}, r"unknown options \['rope'\].*allowed"),
-    ({"target": 27.0}, r"target = 27.0 must be within the rails \[2.25, 26.25\] m"),
-    ({"start": 1.0}, r"start = 1.0 must be within the rails \[2.25, 26.25\] m"),
-    ({"initial_swing_angle": 1.6}, r"initial_swing_angle = 1.6 must be in \(-1.5, 1.5\) rad"),
-    ({"rope_length": -1.0}, r"rope_length = -1.0 is outside the allowed range \(0, inf\) m"),
+    ({"target": 27.0}, r"target = 27.0 is outside the allowed range \[2.25, 26.25\] m \(within the rails\)"),
+    ({"start": 1.0}, r"start = 1.0 is outside the allowed range \[2.25, 26.25\] m \(within the rails\)"),
+    ({"initial_swing_angle": 1.6}, r"initial_swing_angle = 1.6 is outside the allowed range \(-1.5, 1.5\) rad"),
+    ({"rope_length": -1.0}, r"rope_length = -1.0 is outside the allowed range \[0.1, 100\] m"),
     ({"rope_length": float("nan")}, r"rope_length = nan must be a finite number in"),
-    ({"payload_mass": -5.0}, r"payload_mass = -5.0 is outside the allowed range \[0, inf\) kg"),
+    ({"payload_mass": -5.0}, r"payload_mass = -5.0 is outside the allowed range \[0, 1e\+06\] kg"),
 ])
 def test_bad_reset_options_raise_naming_the_field_and_range(options, match):
     env = gym.make("LadleCrane-v0")
@@ -339,42 +339,47 @@ def test_out_of_range_action_is_clipped_to_the_bounds():
 
 # ---- constructor validation ------------------------------------------------------------------------------------
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(start=1.0), r"start = 1.0 must be within the rails \[2.25, 26.25\] m"),
-    (dict(target=27.0), r"target = 27.0 must be within the rails \[2.25, 26.25\] m"),
-    (dict(target=float("nan")), r"target = nan must be within the rails"),
+    (dict(start=1.0), r"start = 1.0 is outside the allowed range \[2.25, 26.25\] m \(within the rails\)"),
+    (dict(target=27.0), r"target = 27.0 is outside the allowed range \[2.25, 26.25\] m \(within the rails\)"),
+    (dict(target=float("nan")), r"target = nan must be a finite number in \[2.25, 26.25\] m \(within the rails\)"),
     (dict(rail_limits=(-1.0, 20.0)), r"rail_limits = \(-1.0, 20.0\) must satisfy 0 <= low <= high <= 28.5 m"),
     (dict(rail_limits=(2.0, 30.0)), r"rail_limits = \(2.0, 30.0\) must satisfy 0 <= low <= high <= 28.5 m"),
     (dict(rail_limits=(10.0, 10.0)), r"rail_limits .* low < high"),
     (dict(rail_limits=5.0), r"rail_limits must be a \(low, high\) pair"),
-    (dict(physics_dt=0.0), r"physics_dt = 0.0 must be a finite number > 0 s"),
-    (dict(physics_dt=-0.01), r"physics_dt = -0.01 must be a finite number > 0 s"),
-    (dict(control_dt=0.0), r"control_dt = 0.0 must be a finite number > 0 s"),
-    (dict(control_dt=float("inf")), r"control_dt = inf must be a finite number > 0 s"),
+    (dict(physics_dt=0.0), r"physics_dt = 0.0 is outside the allowed range \(0, inf\) s"),
+    (dict(physics_dt=-0.01), r"physics_dt = -0.01 is outside the allowed range \(0, inf\) s"),
+    (dict(control_dt=0.0), r"control_dt = 0.0 is outside the allowed range \(0, inf\) s"),
+    (dict(control_dt=float("inf")), r"control_dt = inf must be a finite number in \(0, inf\) s"),
+    # a step far too large for the model: rejected, naming the periods it must resolve
+    (dict(physics_dt=5.0, control_dt=5.0), r"physics_dt = 5.0 is outside the allowed range \(0, 0.037\d*\] s: it "
+                                           r"does not resolve the swing period .* and the first beam mode period"),
     (dict(physics_dt=0.03), r"control_dt = 0.1 s must be a whole multiple \(>= 1\) of physics_dt = 0.03 s"),
     (dict(control_dt=0.01), r"control_dt = 0.01 s must be a whole multiple \(>= 1\) of physics_dt = 0.02"),
-    (dict(episode_time_limit=0.0), r"episode_time_limit = 0.0 must be a finite number > 0 s"),
-    (dict(max_acceleration=0.0), r"max_acceleration = 0.0 must be a finite number > 0 m/s\^2"),
-    (dict(max_speed=-1.0), r"max_speed = -1.0 must be a finite number > 0 m/s"),
-    (dict(position_tolerance=0.0), r"position_tolerance = 0.0 must be a finite number > 0 m"),
-    (dict(velocity_tolerance=float("nan")), r"velocity_tolerance = nan must be a finite number > 0"),
-    (dict(initial_swing_angle=1.6), r"initial_swing_angle = 1.6 must be in \(-1.5, 1.5\) rad"),
-    (dict(rope_length_range=(5.0, 3.0)), r"rope_length_range = \(5.0, 3.0\) must satisfy 1e-06 <= low <= high"),
-    (dict(rope_length_range=(0.0, 3.0)), r"rope_length_range = \(0.0, 3.0\) must satisfy 1e-06 <= low"),
+    (dict(episode_time_limit=0.0), r"episode_time_limit = 0.0 is outside the allowed range \(0, inf\) s"),
+    (dict(max_acceleration=0.0), r"max_acceleration = 0.0 is outside the allowed range \(0, inf\) m/s\^2"),
+    (dict(max_speed=-1.0), r"max_speed = -1.0 is outside the allowed range \(0, inf\) m/s"),
+    (dict(position_tolerance=0.0), r"position_tolerance = 0.0 is outside the allowed range \(0, inf\) m"),
+    (dict(velocity_tolerance=float("nan")), r"velocity_tolerance = nan must be a finite number in \(0, inf\) m/s"),
+    (dict(initial_swing_angle=1.6), r"initial_swing_angle = 1.6 is outside the allowed range \(-1.5, 1.5\) rad"),
+    (dict(rope_length_range=(5.0, 3.0)), r"rope_length_range = \(5.0, 3.0\) must satisfy 0 <= low <= high"),
+    (dict(rope_length_range=(0.0, 3.0)), r"rope_length_range = \(0.0, 3.0\): CraneParams.rope_length = 0.0 is "
+                                         r"outside the allowed range \[0.1, 100\] m"),
+    (dict(rope_length_range=(3.0, 200.0)), r"rope_length_range = \(3.0, 200.0\): CraneParams.rope_length = 200.0"),
     (dict(rope_length_range=(1.0, float("nan"))), r"rope_length_range = \(1.0, nan\) must satisfy"),
     (dict(rope_length_range=3.0), r"rope_length_range must be a \(low, high\) pair or None"),
     (dict(payload_mass_range=(-1.0, 5.0)), r"payload_mass_range = \(-1.0, 5.0\) must satisfy 0 <= low"),
     (dict(target_range=(1.0, 20.0)), r"target_range = \(1.0, 20.0\) must satisfy 2.25 <= low <= high <= 26.25"),
     (dict(initial_swing_range=(-2.0, 0.0)), r"initial_swing_range = \(-2.0, 0.0\) must satisfy -1.5 <= low"),
     (dict(newton_max_iter=0), r"newton_max_iter = 0 must be an integer >= 1"),
-    (dict(newton_tol=0.0), r"newton_tol = 0.0 must be a finite number > 0"),
+    (dict(newton_tol=0.0), r"newton_tol = 0.0 is outside the allowed range \(0, inf\)"),
     (dict(render_mode="vga"), r"render_mode = 'vga' must be one of \['human', 'rgb_array'\]"),
-    (dict(swing_weight=float("nan")), r"swing_weight = nan must be finite"),
+    (dict(swing_weight=float("nan")), r"swing_weight = nan must be a finite number in \(-inf, inf\)"),
     (dict(params="Table 1"), r"params must be a CraneParams"),
     # valid CraneParams that the default rails do not fit: the rails must lie on the (shorter) beam
     (dict(params=CraneParams(beam_length=20.0)), r"rail_limits = \(2.25, 26.25\) must satisfy 0 <= low <= high "
                                                  r"<= 20 m"),
-    (dict(params=CraneParams(beam_length=20.0), rail_limits=(2.0, 18.0)), r"target = 26.25 must be within "
-                                                                          r"the rails \[2, 18\] m"),
+    (dict(params=CraneParams(beam_length=20.0), rail_limits=(2.0, 18.0)), r"target = 26.25 is outside the "
+                                                                          r"allowed range \[2, 18\] m"),
 ])
 @pytest.mark.filterwarnings("ignore:.*render_mode='vga'")  # gymnasium.make's own warning before ours raises
 def test_invalid_constructor_arguments_raise_naming_the_field_and_range(kwargs, match):
@@ -382,11 +387,26 @@ def test_invalid_constructor_arguments_raise_naming_the_field_and_range(kwargs, 
         gym.make("LadleCrane-v0", **kwargs)
 
 
+def test_a_physics_step_that_cannot_resolve_the_swing_of_a_short_rope_is_rejected():
+    """On a long, slow beam (first mode 4.6 s) physics_dt = 0.1 s resolves the model, but not the 0.63-s swing of
+    a 0.1 m rope: rejected when such a rope can be drawn (construction) or is asked for (reset)."""
+    slow = dict(params=CraneParams(beam_length=100.0), physics_dt=0.1, control_dt=0.1)
+    env = gym.make("LadleCrane-v0", **slow)
+    env.reset(seed=0, options={"rope_length": 3.0})  # 3.5-s swing: resolved
+    with pytest.raises(ValueError, match=r"LadleCraneEnv.physics_dt \(with the rope_length reset option, 0.1 m\) = "
+                                         r"0.1 is outside the allowed range \(0, 0.0634\d*\] s: it does not resolve "
+                                         r"the swing period 2 pi sqrt\(l_p/g\) = 0.6344 s"):
+        env.reset(options={"rope_length": 0.1})
+    with pytest.raises(ValueError, match=r"LadleCraneEnv.physics_dt \(with the shortest rope of rope_length_range, "
+                                         r"0.1 m\) = 0.1 is outside the allowed range \(0, 0.0634\d*\] s"):
+        gym.make("LadleCrane-v0", rope_length_range=(0.1, 3.0), **slow)
+
+
 @pytest.mark.parametrize("changes, match", [
-    (dict(rope_length=0.0), r"CraneParams.rope_length = 0.0 is outside the allowed range \(0, inf\) m"),
+    (dict(rope_length=0.0), r"CraneParams.rope_length = 0.0 is outside the allowed range \[0.1, 100\] m"),
     (dict(cabin_position=30.0), r"CraneParams.cabin_position = 30.0 is outside the allowed range \[0, 28.5\] m"),
     (dict(n_modes=0), r"CraneParams.n_modes = 0 must be an integer >= 1"),
-    (dict(payload_mass=-1.0), r"CraneParams.payload_mass = -1.0 is outside the allowed range \[0, inf\) kg"),
+    (dict(payload_mass=-1.0), r"CraneParams.payload_mass = -1.0 is outside the allowed range \[0, 1e\+06\] kg"),
     (dict(damping_ratio=1.0), r"CraneParams.damping_ratio = 1.0 is outside the allowed range \[0, 1\)"),
 ])
 def test_invalid_crane_params_passed_as_params_raise(changes, match):
@@ -639,3 +659,148 @@ def test_info_follows_simulate_for_the_paper_trapezoid():
     assert np.abs(hist["swing_angle"]).max() > 0.04
     assert np.ptp(hist["midspan_deflection"]) > 0.02
     assert np.abs(hist["cabin_acceleration"]).max() > 1e-3
+
+
+# ---- stepping after the end --------------------------------------------------------------------------------------
+def _step_raises_episode_ended(env):
+    with pytest.raises(RuntimeError, match=r"the episode has ended .*call reset\(\)"):
+        env.step(np.zeros(1, np.float32))
+
+
+def test_stepping_after_terminated_or_truncated_raises_until_reset():
+    # delivered (terminated)
+    env = LadleCraneEnv()
+    _, _, infos, terminated, _ = run_profile(env, ZV)
+    assert terminated and infos[-1]["delivered"]
+    _step_raises_episode_ended(env)
+    _step_raises_episode_ended(env)  # and stays so
+    env.reset(seed=0)
+    assert env.step(np.zeros(1, np.float32))[4]["time"] == pytest.approx(0.1)  # a reset starts a new episode
+    # the env's own time limit (truncated)
+    short = LadleCraneEnv(episode_time_limit=0.3)
+    short.reset(seed=0)
+    ends = [short.step(np.ones(1, np.float32))[2:4] for _ in range(3)]
+    assert ends == [(False, False), (False, False), (False, True)]
+    _step_raises_episode_ended(short)
+    # a physics failure (terminated)
+    failing = LadleCraneEnv(newton_max_iter=3)
+    failing.reset(seed=0, options={"rope_length": 0.1, "initial_swing_angle": 1.2})
+    *_, terminated, _, info = failing.step(np.ones(1, np.float32))
+    assert terminated and info["physics_failure"] == "newton_not_converged"
+    _step_raises_episode_ended(failing)
+
+
+def test_a_time_limit_wrapper_truncation_is_the_wrappers_the_env_has_not_ended():
+    env = gym.make("LadleCrane-v0", max_episode_steps=3)
+    env.reset(seed=0)
+    ends = [env.step(np.ones(1, np.float32))[2:4] for _ in range(3)]
+    assert ends[-1] == (False, True)
+    info = env.unwrapped.step(np.ones(1, np.float32))[4]  # the env itself goes on
+    assert info["time"] == pytest.approx(0.4)
+
+
+def test_without_delivery_termination_the_episode_runs_on_after_delivery():
+    env = LadleCraneEnv(terminate_on_delivery=False)
+    _, rewards, infos, terminated, truncated = run_profile(env, ZV)
+    assert truncated and not terminated and len(rewards) == 900
+    _step_raises_episode_ended(env)
+
+
+# ---- the observation, declared once --------------------------------------------------------------------------------
+def _docstring_table(doc: str, heading: str) -> list[tuple[str, ...]]:
+    section = doc.split(heading, 1)[1].split("##", 1)[0]
+    rows = [tuple(c.strip() for c in line.strip().strip("|").split("|"))
+            for line in section.splitlines() if line.strip().startswith("|")]
+    return [r for r in rows[1:] if not set("".join(r)) <= {"-"}]  # without the header and separator
+
+
+def test_env_docstring_observation_table_is_the_spec():
+    from crane_env.envs.spec import observation_table
+
+    table = _docstring_table(LadleCraneEnv.__doc__, "## Observation Space")
+    assert table == observation_table()
+    assert len(table) == LadleCraneEnv().observation_space.shape[0]
+
+
+def test_observation_is_bit_identical_to_the_formulas_of_the_shipped_policies():
+    """The spec-driven encoding gives the very float32 numbers of the earlier hand-written one (the shipped
+    policies were trained on those): (target - x) / 10, (x - l_b/2) / (l_b/2), v / v_max, theta / 0.1, ..."""
+    env = LadleCraneEnv(**RANDOMIZED_KWARGS, max_speed=1.1)
+    lb = env.params.beam_length
+    obs, info = env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        x = info["trolley_position"]
+        old = np.array([(info["target"] - x) / 10.0, (x - 0.5 * lb) / (0.5 * lb), info["trolley_velocity"] / 1.1,
+                        info["swing_angle"] / 0.1, info["swing_rate"] / 0.1, info["midspan_deflection"] / 0.05,
+                        info["midspan_velocity"] / 0.05, info["cabin_acceleration"] / 1.0,
+                        info["rope_length"] / 10.0])
+        np.testing.assert_array_equal(obs, np.clip(old.astype(np.float32), -100.0, 100.0))
+        obs, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, size=1))
+        if terminated or truncated:
+            obs, info = env.reset()
+
+
+# ---- layouts and resets ----------------------------------------------------------------------------------------
+def test_layout_declares_indices_sizes_and_names_once():
+    from crane_env.physics.layout import Layout
+
+    lay = Layout("a", ("b", 3), "c", arrays=("y", "dy"))
+    assert lay.names == ("a", "b", "c") and lay.sizes == (1, 3, 1) and lay.size == 5
+    assert (lay.index("a"), lay.index("b"), lay.index("c")) == (0, 1, 4)
+    assert lay.slice("b") == slice(1, 4)
+    assert lay.array_offset("y", 7) == 5 and lay.array_offset("dy", 7) == 12 and lay.row_size(7) == 19
+    with pytest.raises(KeyError, match="no field 'z'"):
+        lay.index("z")
+    with pytest.raises(ValueError, match="duplicate"):
+        Layout("a", "a")
+    with pytest.raises(ValueError, match="size must be an integer >= 1"):
+        Layout(("a", 0))
+
+
+def test_kernel_outputs_are_the_info_and_the_state_row_is_physical_state():
+    from crane_env.envs.kernel import OUT, STATE, state_size
+
+    env = LadleCraneEnv()
+    _, info = env.reset(seed=0)
+    _, reward, _, _, info = env.step(np.ones(1, np.float32))
+    out = env._batch.out[0]
+    for name in OUT.names:
+        want = reward if name == "reward" else info[name]
+        assert out[OUT.index(name)] == want, name
+    n = env.params.n_modes
+    assert env._batch.state.shape == (1, state_size(n)) == (1, STATE.size + 3 * (n + 2))
+    st = env.physical_state()
+    row = env._batch.state[0]
+    m = n + 2
+    np.testing.assert_array_equal(st["modal_coordinates"], row[STATE.array_offset("y", m):][:n])
+    np.testing.assert_array_equal(st["modal_accelerations"], row[STATE.array_offset("ddy", m):][:n])
+    assert st["swing_angle"] == info["swing_angle"] and st["trolley_position"] == info["trolley_position"]
+
+
+def test_draw_episode_draws_in_the_fixed_order_and_only_what_is_randomised():
+    from crane_env.envs.config import EnvConfig
+    from crane_env.envs.resets import draw_episode
+
+    config = EnvConfig(target_range=(8.0, 20.0), initial_swing_range=(-0.05, 0.05))
+    rng = np.random.default_rng(9)
+    ep = draw_episode(config, rng)
+    ref = np.random.default_rng(9)
+    assert (ep.target, ep.initial_swing_angle) == (ref.uniform(8.0, 20.0), ref.uniform(-0.05, 0.05))
+    assert ep.params is config.params and ep.start == 2.25  # rope and mass are not randomised: nothing drawn
+    assert rng.uniform() == ref.uniform()  # exactly two numbers were drawn
+    fixed = draw_episode(config, np.random.default_rng(9), {"target": 10.0, "rope_length": 4.0})
+    assert fixed.target == 10.0 and fixed.params == CraneParams(rope_length=4.0)
+    with pytest.raises(ValueError, match=r"LadleCraneEnv.reset: unknown options \['mass'\]"):
+        draw_episode(config, rng, {"mass": 1.0})
+
+
+def test_env_config_is_the_single_declaration_of_the_arguments():
+    from crane_env.envs.config import EnvConfig
+
+    env = LadleCraneEnv(max_speed=0.9, control_dt=0.2)
+    assert env.config == EnvConfig(max_speed=0.9, control_dt=0.2)
+    assert (env.max_speed, env.n_substeps, env.max_episode_steps) == (0.9, 10, 450)
+    assert env.reward_weights == DEFAULT_WEIGHTS
+    with pytest.raises(TypeError, match="unexpected keyword argument 'max_sped'"):
+        LadleCraneEnv(max_sped=0.9)

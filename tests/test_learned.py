@@ -1,13 +1,16 @@
 """agents.learning.policy: load_policy on shipped names, run folders and model files; errors naming the file; the
-training-time SettleShaping wrapper; the shipped PPO policy acting in LadleCrane-v0."""
+shipped policies as one self-describing file; predict(obs) without state; the training-time wrappers
+(agents.learning.vec_wrappers); the shipped PPO policy acting in LadleCrane-v0."""
 
 from __future__ import annotations
 
 import json
 import math
+import pickle
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import gymnasium as gym
@@ -15,19 +18,35 @@ import numpy as np
 import pytest
 
 import crane_env  # noqa: F401
-from agents.learning.policy import fine_features, load_policy, policies_dir, resolve_policy_files
+from agents.learning.features import fine_features
+from agents.learning.hyperparams import default_hyperparams_file, read_hyperparams
+from agents.learning.policy import SHIPPED, load_policy, policies_dir, resolve_policy_files
+from agents.learning.policy_file import ENTRY, ObservationNormalizer, read_entry
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED_PPO = ROOT / "agents" / "policies" / "ppo.zip"
 SHIPPED_DIRECT = ROOT / "agents" / "policies" / "ppo_direct.zip"
+RANDOM = {"rope_length_range": (3.0, 12.0), "target_range": (8.0, 26.25), "initial_swing_range": (-0.05, 0.05)}
+
+
+def _json(obj):
+    return json.loads(json.dumps(obj))
 
 
 def test_import_agents_and_learned_module_do_not_import_torch():
-    code = ("import sys, agents, agents.learning.policy; "
+    code = ("import sys, agents, agents.learning.policy, agents.learning.features, agents.learning.wrappers; "
             "bad = [m for m in ('torch', 'stable_baselines3') if m in sys.modules]; "
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_wrappers_are_plain_top_level_classes():
+    from agents.learning import vec_wrappers, wrappers
+
+    for module, name in ((vec_wrappers, "FineFeatures"), (vec_wrappers, "SettleReward"), (wrappers, "TargetMix")):
+        cls = getattr(module, name)
+        assert cls.__qualname__ == name and cls.__module__ == module.__name__
 
 
 def test_shipped_policy_folder_is_the_package_folder():
@@ -44,6 +63,12 @@ def test_missing_model_file_raises_file_not_found_naming_it(tmp_path):
         load_policy(empty_run)
 
 
+def test_shipped_lists_what_ships():
+    assert SHIPPED == ("ppo", "ppo_direct")
+    assert sorted(p.name for p in policies_dir().iterdir() if not p.name.startswith(".")) == \
+        ["ppo.zip", "ppo_direct.zip"]  # one self-describing file each: no .pkl, no .json
+
+
 def test_unshipped_name_raises_file_not_found_naming_the_file():
     name = "sac"
     if (policies_dir() / f"{name}.zip").exists():
@@ -54,11 +79,28 @@ def test_unshipped_name_raises_file_not_found_naming_the_file():
 
 @pytest.fixture(scope="module")
 def shipped_copy(tmp_path_factory):
-    """A copy of the shipped PPO files, to damage."""
+    """A copy of the shipped PPO file, on its own, to damage."""
     d = tmp_path_factory.mktemp("shipped")
-    for suffix in (".zip", "_vecnormalize.pkl", ".json"):
-        shutil.copyfile(SHIPPED_PPO.with_name("ppo" + suffix), d / ("ppo" + suffix))
+    shutil.copyfile(SHIPPED_PPO, d / "ppo.zip")
     return d
+
+
+def _without_entry(src: Path, dst: Path) -> Path:
+    """``src`` as a bare SB3 model file: every entry but ladlecrane.json."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for info in zin.infolist():
+            if info.filename != ENTRY:
+                zout.writestr(info, zin.read(info.filename))
+    return dst
+
+
+def _write_vecnormalize_pkl(normalizer: ObservationNormalizer, path: Path) -> None:
+    """A pickled VecNormalize holding ``normalizer``'s statistics (as train.py's runs save them)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    vn = VecNormalize(_dummy_vec(), norm_reward=False, clip_obs=normalizer.clip_obs, epsilon=normalizer.epsilon)
+    vn.obs_rms.mean, vn.obs_rms.var = normalizer.mean.copy(), normalizer.var.copy()
+    vn.save(str(path))
 
 
 def test_corrupt_model_zip_raises_value_error_naming_it(shipped_copy, tmp_path):
@@ -74,21 +116,29 @@ def test_corrupt_model_zip_raises_value_error_naming_it(shipped_copy, tmp_path):
 
 
 def test_corrupt_vecnormalize_pkl_raises_value_error_naming_it(shipped_copy, tmp_path):
-    shutil.copyfile(shipped_copy / "ppo.zip", tmp_path / "ppo.zip")
+    _without_entry(shipped_copy / "ppo.zip", tmp_path / "ppo.zip")  # a bare model file: the .pkl beside it counts
     (tmp_path / "ppo_vecnormalize.pkl").write_bytes(b"\x80\x04not a pickle")
     with pytest.raises(ValueError, match="ppo_vecnormalize.pkl"):
         load_policy(tmp_path / "ppo.zip")
     # A valid pickle of something else is refused too.
-    import pickle
-
     (tmp_path / "ppo_vecnormalize.pkl").write_bytes(pickle.dumps({"not": "statistics"}))
     with pytest.raises(ValueError, match="ppo_vecnormalize.pkl"):
         load_policy(tmp_path / "ppo.zip")
 
 
-def test_vecnormalize_is_found_beside_the_model_and_applied(shipped_copy):
-    zip_path, pkl = resolve_policy_files(shipped_copy / "ppo.zip")
-    assert pkl == shipped_copy / "ppo_vecnormalize.pkl"
+def test_vecnormalize_is_found_beside_a_bare_model_and_applied(shipped_copy, tmp_path):
+    # A model file without the entry (a train.py run's) takes the .pkl beside it: the same statistics give the
+    # same actions as the self-describing file.
+    metadata, normalizer = read_entry(shipped_copy / "ppo.zip")
+    bare = _without_entry(shipped_copy / "ppo.zip", tmp_path / "ppo.zip")
+    _write_vecnormalize_pkl(normalizer, tmp_path / "ppo_vecnormalize.pkl")
+    (tmp_path / "ppo.json").write_text(json.dumps(metadata))
+    zip_path, pkl = resolve_policy_files(bare)
+    assert pkl == tmp_path / "ppo_vecnormalize.pkl"
+    from_pkl, shipped = load_policy(bare), load_policy("ppo")
+    assert from_pkl.vecnormalize_path == pkl and shipped.vecnormalize_path is None
+    obs = np.stack([gym.make("LadleCrane-v0", **RANDOM).reset(seed=s)[0] for s in range(8)])
+    np.testing.assert_array_equal(from_pkl.predict(obs)[0], shipped.predict(obs)[0])
     # the direct policy: raw observation -> fine features -> statistics -> network
     policy = load_policy("ppo_direct")
     assert policy.residual is None and policy.path.samefile(SHIPPED_DIRECT)
@@ -104,6 +154,37 @@ def test_vecnormalize_is_found_beside_the_model_and_applied(shipped_copy):
     assert state is None
 
 
+def test_observation_normalizer_is_vecnormalize_bit_for_bit(tmp_path):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    _, normalizer = read_entry(SHIPPED_DIRECT)
+    _write_vecnormalize_pkl(normalizer, tmp_path / "vn.pkl")
+    vn = VecNormalize.load(str(tmp_path / "vn.pkl"), _dummy_vec())
+    obs = fine_features(np.random.default_rng(0).normal(scale=3.0, size=(256, 9)).astype(np.float32))
+    obs[0, 0] = 1e4  # clipped
+    np.testing.assert_array_equal(normalizer(obs), vn.normalize_obs(obs))
+    assert normalizer(obs).dtype == np.float32
+
+
+def test_a_shipped_policy_is_one_self_describing_file_that_unpickles_nothing_of_ours(shipped_copy, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("load_policy unpickled a file of ours")
+
+    monkeypatch.setattr(pickle, "load", refuse)
+    alone = load_policy(shipped_copy / "ppo.zip")  # copied on its own
+    assert alone.vecnormalize_path is None and alone.normalizer is not None
+    assert alone.metadata["name"] == "ppo" and alone.residual is not None
+    monkeypatch.undo()
+    obs = np.stack([gym.make("LadleCrane-v0", **RANDOM).reset(seed=s)[0] for s in range(8)])
+    np.testing.assert_array_equal(alone.predict(obs)[0], load_policy("ppo").predict(obs)[0])
+
+
+def test_a_bare_model_without_companion_files_names_them(shipped_copy, tmp_path):
+    bare = _without_entry(shipped_copy / "ppo.zip", tmp_path / "ppo.zip")
+    with pytest.raises(ValueError, match=r"vecnormalize\.pkl.*config\.yml"):
+        load_policy(bare)
+
+
 def test_residual_policy_adds_its_network_output_to_the_feedforward(shipped_copy):
     from agents.learning.residual_policy import ResidualPredictor
 
@@ -113,13 +194,13 @@ def test_residual_policy_adds_its_network_output_to_the_feedforward(shipped_copy
         policy.normalize_obs(np.zeros(9, np.float32))
     env = gym.make("LadleCrane-v0", rope_length_range=(3.0, 12.0), initial_swing_range=(-0.05, 0.05))
     obs, _ = env.reset(seed=4)
-    ref = ResidualPredictor(**policy.residual_kwargs)
+    ref = ResidualPredictor.for_wrapper(policy.residual_kwargs)
     state = None
     for k in range(30):
         action, new_state = policy.predict(obs, state, episode_start=np.array([k == 0]))
         u_ff, inputs, ref_state = ref.inputs(obs, state, np.array([k == 0]))
         np.testing.assert_array_equal(new_state, ref_state)
-        u_rl, _ = policy.model.predict(policy._vn.normalize_obs(inputs), deterministic=True)
+        u_rl, _ = policy.model.predict(policy.normalizer(inputs), deterministic=True)
         np.testing.assert_allclose(action, ref.action(u_ff, u_rl.reshape(-1)), rtol=0, atol=1e-7)
         state = new_state
         obs, *_ = env.step(action)
@@ -129,18 +210,16 @@ def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
     policy = load_policy("ppo")
     assert policy.algo == "ppo"
     assert policy.path == SHIPPED_PPO.resolve() or policy.path.samefile(SHIPPED_PPO)
-    meta = json.loads(SHIPPED_PPO.with_suffix(".json").read_text())
+    meta = policy.metadata  # from the file's ladlecrane.json entry
+    assert meta == read_entry(SHIPPED_PPO)[0]
     assert policy.env_kwargs == meta["env_kwargs"]
     for key in ("command", "seed", "timesteps", "env_kwargs"):
         assert key in meta
     assert "train.py" in " ".join(meta["command"])
     assert policy.dynamics_kwargs == {}  # trained in the default dynamics
     # agents/hyperparams/ppo.yml is the recipe it was trained with (python train.py --algo ppo --seed 7)
-    sys.path.insert(0, str(ROOT))
-    import train
-
-    recipe = train.read_hyperparams(train.default_hyperparams_file("ppo"), "ppo", "LadleCrane-v0")
-    assert json.loads(json.dumps(recipe)) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
+    recipe = read_hyperparams(default_hyperparams_file("ppo"), "ppo", "LadleCrane-v0")
+    assert _json(recipe) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
     assert recipe["n_timesteps"] == meta["hyperparams"]["n_timesteps"] and meta["seed"] == 7
 
     # The nominal move over the env's 90 s limit, not stopping on delivery (evaluate.py's setting, at the env's
@@ -175,14 +254,11 @@ def test_shipped_ppo_loads_with_metadata_and_acts_in_the_default_env():
 def test_direct_ppo_is_shipped_beside_it_for_comparison():
     policy = load_policy("ppo_direct")
     assert policy.residual is None and policy.feature_kwargs is not None
-    meta = json.loads(SHIPPED_DIRECT.with_suffix(".json").read_text())
+    meta = policy.metadata
     assert meta["name"] == "ppo_direct" and "ppo_direct.yml" in meta["hyperparams_file"]
     # the recipe file it names is the recipe it was trained with
-    sys.path.insert(0, str(ROOT))
-    import train
-
-    recipe = train.read_hyperparams(ROOT / meta["hyperparams_file"], "ppo", "LadleCrane-v0")
-    assert json.loads(json.dumps(recipe)) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
+    recipe = read_hyperparams(ROOT / meta["hyperparams_file"], "ppo", "LadleCrane-v0")
+    assert _json(recipe) == {**meta["hyperparams"], "n_timesteps": recipe["n_timesteps"]}
     assert recipe["n_timesteps"] == meta["hyperparams"]["n_timesteps"]
     env = gym.make("LadleCrane-v0", terminate_on_delivery=False)
     obs, info = env.reset(seed=0)
@@ -201,6 +277,51 @@ def test_predict_accepts_a_batch_of_observations():
     np.testing.assert_allclose(actions[1], single, rtol=0, atol=1e-6)
 
 
+def _plain_loop(policy, env, episodes: int, pass_state: bool):
+    """Actions and deliveries of consecutive episodes of ``env``: ``predict(obs)`` alone, or SB3's way."""
+    actions, delivered = [], []
+    for ep in range(episodes):
+        obs, info = env.reset(seed=ep)
+        state = None
+        for k in range(900):  # the env's 90 s limit
+            if pass_state:
+                action, state = policy.predict(obs, state, episode_start=np.array([k == 0]))
+            else:
+                action, _ = policy.predict(obs)
+            actions.append(action)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        delivered.append(bool(info["delivered"]))
+    return np.array(actions), delivered
+
+
+def test_a_plain_predict_loop_delivers_consecutive_episodes_as_the_loop_passing_state():
+    # The most common SB3 usage: the policy keeps its plan itself and sees the new episode in the observation
+    # (the trolley back at the start; under randomisation a new target or rope too).
+    for kwargs in ({}, RANDOM):
+        env = gym.make("LadleCrane-v0", **kwargs)
+        plain, delivered = _plain_loop(load_policy("ppo"), env, 2, pass_state=False)
+        sb3_way, delivered_sb3 = _plain_loop(load_policy("ppo"), env, 2, pass_state=True)
+        assert delivered == delivered_sb3 == [True, True]
+        np.testing.assert_array_equal(plain, sb3_way)
+
+
+def test_reset_starts_a_new_plan_where_the_observation_cannot_tell():
+    policy = load_policy("ppo")
+    env = gym.make("LadleCrane-v0")
+    obs, _ = env.reset(seed=0)
+    first = [policy.predict(obs)[0] for _ in range(3)]  # the same observation three times: one plan, 3 steps in
+    policy.reset()
+    again, state = policy.predict(obs)
+    np.testing.assert_array_equal(again, first[0])
+    assert state[0, 0] == 1.0  # one step into a new plan
+    # The caller's state is used as given (SB3's way) and leaves the kept plan alone.
+    _, passed = policy.predict(obs, state)
+    assert passed[0, 0] == 2.0
+    assert policy.predict(obs)[1][0, 0] == 2.0
+
+
 # ---------------------------------------------------------------------------------------------------------------
 def _dummy_vec(**env_kwargs):
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -208,11 +329,11 @@ def _dummy_vec(**env_kwargs):
     return DummyVecEnv([lambda: gym.make("LadleCrane-v0", **env_kwargs)])
 
 
-def test_settle_shaping_adds_its_documented_term():
-    from agents.learning.policy import SettleShaping
+def test_settle_reward_adds_its_documented_term():
+    from agents.learning.vec_wrappers import SettleReward
 
     plain = _dummy_vec()
-    shaped = SettleShaping(_dummy_vec(), arrive_weight=0.7, swing_weight=0.3, distance_scale=5.0, position_scale=0.2,
+    shaped = SettleReward(_dummy_vec(), arrive_weight=0.7, swing_weight=0.3, distance_scale=5.0, position_scale=0.2,
                            swing_scale=0.02, settle_bonus=0.0)
     plain.seed(3)
     shaped.seed(3)
@@ -236,35 +357,35 @@ def test_settle_shaping_adds_its_documented_term():
     assert max(swing_terms) > 1e-3  # the swing part was exercised, not only the position part
 
 
-def test_settle_shaping_swing_speed_scale_prices_swing_only_near_rest():
-    from agents.learning.policy import SettleShaping
+def test_settle_reward_swing_speed_scale_prices_swing_only_near_rest():
+    from agents.learning.vec_wrappers import SettleReward
 
-    everywhere = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0)
-    at_rest = SettleShaping(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0, swing_speed_scale=0.1)
+    everywhere = SettleReward(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0)
+    at_rest = SettleReward(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0, swing_speed_scale=0.1)
     info = {"rope_length": 5.7, "swing_angle": 0.02, "swing_rate": 0.0, "trolley_acceleration": 0.0,
             "trolley_position": 20.0, "target": 26.25}
     for v in (0.0, -0.05, 0.6):
         info["trolley_velocity"] = v
-        assert at_rest.shaping(info, 0.1) == pytest.approx(math.exp(-abs(v) / 0.1) * everywhere.shaping(info, 0.1))
-    assert everywhere.shaping(info, 0.1) < 0.0
+        assert at_rest.term(info, 0.1) == pytest.approx(math.exp(-abs(v) / 0.1) * everywhere.term(info, 0.1))
+    assert everywhere.term(info, 0.1) < 0.0
     with pytest.raises(ValueError, match="swing_speed_scale"):
-        SettleShaping(_dummy_vec(), swing_speed_scale=0.0)
+        SettleReward(_dummy_vec(), swing_speed_scale=0.0)
 
 
-def test_settle_shaping_rejects_bad_weights():
-    from agents.learning.policy import SettleShaping
+def test_settle_reward_rejects_bad_weights():
+    from agents.learning.vec_wrappers import SettleReward
 
     with pytest.raises(ValueError, match="swing_scale"):
-        SettleShaping(_dummy_vec(), swing_scale=0.0)
+        SettleReward(_dummy_vec(), swing_scale=0.0)
     with pytest.raises(ValueError, match="arrive_weight"):
-        SettleShaping(_dummy_vec(), arrive_weight=-1.0)
+        SettleReward(_dummy_vec(), arrive_weight=-1.0)
 
 
-def test_settle_shaping_pays_the_bonus_only_while_settled_at_the_target():
-    from agents.learning.policy import SettleShaping
+def test_settle_reward_pays_the_bonus_only_while_settled_at_the_target():
+    from agents.learning.vec_wrappers import SettleReward
 
     # Start on the target, at rest: settled from the first step; a push then unsettles it.
-    shaped = SettleShaping(_dummy_vec(target=2.25, terminate_on_delivery=False), settle_bonus=3.0)
+    shaped = SettleReward(_dummy_vec(target=2.25, terminate_on_delivery=False), settle_bonus=3.0)
     shaped.reset()
     _, _, _, infos = shaped.step(np.zeros((1, 1), dtype=np.float32))
     assert infos[0]["reward_settle"] == pytest.approx(0.1 * 3.0, abs=1e-9)
@@ -290,7 +411,12 @@ def test_fine_features_resolve_centimetres():
 
 
 def test_fine_features_wrapper_transforms_observations_and_terminal_observations():
-    from agents.learning.policy import FineFeatures
+    from agents.learning.vec_wrappers import FineFeatures
+
+    with pytest.raises(ValueError, match="offset_scale"):
+        FineFeatures(_dummy_vec(), offset_scale=0.0)
+    with pytest.raises(ValueError, match="allowed"):
+        FineFeatures(_dummy_vec(), size_scale=1.0)
 
     venv = FineFeatures(_dummy_vec(episode_time_limit=0.3))
     assert venv.observation_space.shape == (13,)

@@ -2,8 +2,6 @@
 and the two ways of building an episode history agreeing."""
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +22,6 @@ from agents.evaluation.metrics import (
     wk_weighting_sos,
 )
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 # ISO 2631-1:1997 Table 3, W_k weighting factors (x 1000 in the standard) at the one-third-octave band centres.
 ISO_WK_TABLE = {0.5: 0.418, 0.63: 0.459, 0.8: 0.477, 1.0: 0.482, 1.25: 0.484, 1.6: 0.494, 2.0: 0.531,
@@ -141,7 +138,8 @@ def test_episode_history_rejects_bad_input():
 def test_env_infos_and_simulate_give_the_same_metrics():
     """The env's per-physics-step infos and simulate() of the same trapezoid are the same physics."""
     from agents import TrapezoidController
-    from evaluate import NOMINAL, run_episode
+    from agents.evaluation.runner import run_episode
+    from agents.evaluation.scenarios import NOMINAL
 
     h_env, failure = run_episode(TrapezoidController(1.2, 5.0), NOMINAL, physics_dt=0.02, horizon=40.0)
     assert failure is None

@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from crane_env import CraneParams, Newmark, NewmarkConvergenceError, TrapezoidalProfile, simulate
-from crane_env.physics.equations import residual
+from crane_env.physics.equations import eom_residual
 from helpers import packed_once
 
 
@@ -200,7 +200,7 @@ def test_stability_classification():
 
 
 # ------------------------------------------------------------------------------------------------------------
-# The compiled crane kernel against the generic Newmark on crane_env.physics.equations.residual
+# The compiled crane kernel against the generic Newmark on crane_env.physics.equations.eom_residual
 # ------------------------------------------------------------------------------------------------------------
 @dataclasses.dataclass
 class CraneSegment:
@@ -211,7 +211,7 @@ class CraneSegment:
     accel: float
 
     def residual(self, t, y, dy, ddy):
-        return residual(self.params, float(self.profile.position(t)), float(self.profile.velocity(t)), self.accel,
+        return eom_residual(self.params, float(self.profile.position(t)), float(self.profile.velocity(t)), self.accel,
                         y, dy, ddy)
 
 

@@ -13,8 +13,6 @@ Tolerances for the swing angles, after the units fix (the paper's "0.17 rad" is 
 """
 
 import math
-import sys
-from pathlib import Path
 
 import pytest
 

@@ -3,14 +3,20 @@ properties, modal values against the beam formulas, and the packed() layout the 
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import inspect
 import math
+import re
 
 import numpy as np
 import pytest
 
 from crane_env import CraneParams
+from crane_env.physics import params as params_module
+from crane_env.physics.equations import midspan_shape, static_state
 from crane_env.physics.params import (
+    PACKED,
     P_CABIN,
     P_CD,
     P_G,
@@ -25,7 +31,10 @@ from crane_env.physics.params import (
     P_TROLLEY,
     P_XD,
     PACKED_FIELDS,
+    check_time_step,
     packed_size,
+    quasi_static_midspan,
+    static_modal_coordinate,
 )
 
 NAN, INF = float("nan"), float("inf")
@@ -42,22 +51,35 @@ def test_defaults_are_table_1():
 
 # (field, bad value, text that must appear in the message: the allowed range)
 RANGE_CASES = [
-    ("trolley_mass", -1.0, "[0, inf)"),
-    ("payload_mass", -1e-9, "[0, inf)"),
-    ("cabin_mass", -5.0, "[0, inf)"),
-    ("beam_length", 0.0, "(0, inf)"),
-    ("beam_length", -3.0, "(0, inf)"),
-    ("beam_density", 0.0, "(0, inf)"),
-    ("beam_area", -0.1, "(0, inf)"),
-    ("beam_inertia", 0.0, "(0, inf)"),
-    ("youngs_modulus", -2e11, "(0, inf)"),
-    ("rope_length", 0.0, "(0, inf)"),
-    ("rope_length", -5.7, "(0, inf)"),
+    ("trolley_mass", -1.0, "[0, 1e+06] kg"),
+    ("trolley_mass", 1.1e6, "[0, 1e+06] kg"),
+    ("payload_mass", -1e-9, "[0, 1e+06] kg"),
+    ("payload_mass", 1e12, "[0, 1e+06] kg"),  # a 1e12 kg payload is not a crane's
+    ("cabin_mass", -5.0, "[0, 1e+06] kg"),
+    ("cabin_mass", 2e6, "[0, 1e+06] kg"),
+    ("beam_length", 0.0, "[1, 200] m"),
+    ("beam_length", -3.0, "[1, 200] m"),
+    ("beam_length", 250.0, "[1, 200] m"),
+    ("beam_density", 0.0, "[100, 30000] kg/m^3"),
+    ("beam_density", 5e4, "[100, 30000] kg/m^3"),
+    ("beam_area", -0.1, "[1e-05, 10] m^2"),
+    ("beam_area", 20.0, "[1e-05, 10] m^2"),
+    ("beam_inertia", 0.0, "[1e-09, 10] m^4"),
+    ("beam_inertia", 11.0, "[1e-09, 10] m^4"),
+    ("youngs_modulus", -2e11, "[1e+08, 1e+15] Pa"),
+    ("youngs_modulus", 1e16, "[1e+08, 1e+15] Pa"),
+    ("rope_length", 0.0, "[0.1, 100] m"),
+    ("rope_length", -5.7, "[0.1, 100] m"),
+    ("rope_length", 0.05, "[0.1, 100] m"),
+    ("rope_length", 1e6, "[0.1, 100] m"),  # a 1e6 m rope neither
     ("damping_ratio", -0.01, "[0, 1)"),
     ("damping_ratio", 1.0, "[0, 1)"),
-    ("gravity", 0.0, "(0, inf)"),
-    ("cabin_stiffness", -1.0, "[0, inf)"),
-    ("cabin_damping", -1.0, "[0, inf)"),
+    ("gravity", 0.0, "[1, 30] m/s^2"),
+    ("gravity", 100.0, "[1, 30] m/s^2"),
+    ("cabin_stiffness", -1.0, "[0, 1e+12] N/m"),
+    ("cabin_stiffness", 1e13, "[0, 1e+12] N/m"),
+    ("cabin_damping", -1.0, "[0, 1e+10] N s/m"),
+    ("cabin_damping", 1e11, "[0, 1e+10] N s/m"),
     ("cabin_position", -0.5, "[0, 28.5]"),
     ("cabin_position", 28.6, "[0, 28.5]"),
     ("load_share", 0.0, "(0, 1]"),
@@ -127,6 +149,10 @@ def test_cabin_with_mass_needs_a_spring():
 
 def test_boundary_values_are_valid():
     CraneParams(trolley_mass=0.0, payload_mass=0.0, cabin_mass=0.0)
+    CraneParams(trolley_mass=1e6, payload_mass=1e6, cabin_mass=1e6)
+    CraneParams(rope_length=0.1)
+    CraneParams(rope_length=100.0, beam_length=200.0, gravity=1.0)
+    CraneParams(youngs_modulus=1e15, cabin_stiffness=1e12, cabin_damping=1e10)
     CraneParams(cabin_position=0.0)
     CraneParams(cabin_position=28.5)
     CraneParams(damping_ratio=0.0, cabin_damping=0.0)
@@ -144,6 +170,45 @@ def test_replace_validates():
     assert p.rope_length == 5.7  # frozen: the original is unchanged
     with pytest.raises(dataclasses.FrozenInstanceError):
         p.rope_length = 3.0  # type: ignore[misc]
+
+
+def test_field_docstrings_state_the_checked_ranges():
+    # the range each field's docstring states is the range __post_init__ checks (parsed from the source)
+    tree = ast.parse(inspect.getsource(params_module.CraneParams))
+    body = tree.body[0].body
+    docs = {node.target.id: body[k + 1].value.value for k, node in enumerate(body[:-1])
+            if isinstance(node, ast.AnnAssign) and isinstance(body[k + 1], ast.Expr)}
+    for name, (low, high, low_open, high_open, _unit) in params_module._RANGES.items():
+        found = re.search(r"in ([\[(])([-+.\de]+), ([-+.\de]+)([\])])", docs[name])
+        assert found, f"{name}: {docs[name]!r} states no range"
+        assert (found[1] == "(", float(found[2]), float(found[3]), found[4] == ")") == (low_open, low, high,
+                                                                                         high_open), name
+
+
+def test_time_step_must_resolve_the_swing_and_the_first_beam_mode():
+    p = CraneParams()
+    periods = p.resolved_periods
+    assert periods["swing period 2 pi sqrt(l_p/g)"] == pytest.approx(4.789, abs=1e-3)
+    assert periods["first beam mode period 2 pi/omega_1"] == pytest.approx(0.3738, abs=1e-4)
+    assert p.max_time_step == pytest.approx(0.03738, abs=1e-5)
+    for dt in (0.02, 1e-3, p.max_time_step):  # the env's and simulate's defaults, and the bound itself
+        assert check_time_step("x", "dt", dt, p) == dt
+    with pytest.raises(ValueError, match=r"simulate\.dt = 5\.0 is outside the allowed range \(0, 0\.0373769\] s: "
+                                         r"it does not resolve the swing period .* = 4\.789 s"):
+        check_time_step("simulate", "dt", 5.0, p)
+    with pytest.raises(ValueError, match="unconditionally stable"):
+        check_time_step("simulate", "dt", 1.01 * p.max_time_step, p)
+    stiff = p.replace(youngs_modulus=100 * p.youngs_modulus)  # omega_1 x 10: T_1 = 37 ms
+    with pytest.raises(ValueError, match=r"Env\.physics_dt = 0\.02 .*\(0, 0\.00373769\] s: it does not resolve "
+                                         r"the first beam mode period 2 pi/omega_1 = 0\.03738 s \("):
+        check_time_step("Env", "physics_dt", 0.02, stiff)
+    short = p.replace(rope_length=0.1, youngs_modulus=0.1 * p.youngs_modulus)  # T = 0.63 s < T_1 = 1.18 s
+    assert short.max_time_step == pytest.approx(0.1 * short.swing_period)
+    with pytest.raises(ValueError, match=r"does not resolve the swing period 2 pi sqrt\(l_p/g\) = 0\.6344 s \("):
+        check_time_step("Env", "physics_dt", 0.07, short)
+    for bad in (0.0, -0.01, float("nan"), "0.01"):
+        with pytest.raises(ValueError, match=r"Env\.physics_dt .* \(0, inf\) s"):
+            check_time_step("Env", "physics_dt", bad, p)
 
 
 # ------------------------------------------------------------------------------------------------------------
@@ -227,3 +292,34 @@ def test_packed_layout():
     assert np.all(np.isfinite(pk))
     # a fresh array each call (the kernels may not alias a cached vector across cranes)
     assert p.packed() is not pk
+    # the P_* constants and PACKED_FIELDS follow from the one Layout
+    assert PACKED.size == P_HEADER and PACKED.row_size(4) == packed_size(4)
+    assert PACKED_FIELDS == (*PACKED.names, "modal_stiffness[N]", "modal_damping[N]", "cabin_mode_shape[N]")
+    for name, index in (("girder_trolley_mass", P_TROLLEY), ("cabin_position", P_XD), ("n_modes", P_NMODES)):
+        assert PACKED.index(name) == index and pk[index] == pytest.approx(float(getattr(p, name)))
+
+
+def test_quasi_static_midspan_is_the_static_state_at_midspan():
+    # one implementation: CraneParams.static_midspan_deflection, the compiled quasi_static_midspan (the env's
+    # reference for the dynamic deflection) and static_state (the simulations' start) agree
+    p = CraneParams(n_modes=7, cabin_position=9.0)
+    pk = p.packed()
+    xs = np.array([0.0, 2.25, 9.0, 14.25, 26.25, 28.5])
+    y, dy = np.zeros(p.n_modes + 2), np.ones(p.n_modes + 2)
+    shape = midspan_shape(p.n_modes)
+    w = p.static_midspan_deflection(xs)
+    assert w.shape == xs.shape
+    for x, wk in zip(xs, w):
+        phi = np.sin(p.mode_numbers * math.pi * x / p.beam_length)
+        static_state(pk, x, 0.0, y, dy)
+        assert quasi_static_midspan(pk, p.n_modes, phi) == wk == p.static_midspan_deflection(x)
+        assert shape @ y[:p.n_modes] == pytest.approx(wk, rel=1e-14)
+        assert static_modal_coordinate(pk, p.n_modes, 0, phi[0]) == y[0] and not dy.any()
+    assert isinstance(p.static_midspan_deflection(14.25), float)
+    assert p.static_midspan_deflection() == p.static_midspan_deflection(14.25)
+    # the cabin's weight alone, with no trolley or payload mass: sum_i sin(i pi / 2) m_d g d_i / K_i
+    q = p.replace(trolley_mass=0.0, payload_mass=0.0)
+    i = q.mode_numbers
+    expect = np.sum(np.sin(i * math.pi / 2) * q.cabin_mass * q.gravity * np.sin(i * math.pi * 9.0 / 28.5)
+                    / q.modal_stiffness)
+    assert q.static_midspan_deflection(3.0) == pytest.approx(expect, rel=1e-13)

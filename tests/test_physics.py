@@ -10,7 +10,7 @@ output:
 * the pendulum: 2 pi sqrt(l / g) and the elliptic-integral period 4 sqrt(l / g) K(sin^2(theta0 / 2));
 * the linear pendulum under piecewise-constant trolley acceleration: its closed form;
 * the coupled crane: an independent Newton-Euler formulation written in this file (``crane_ode``), integrated by
-  scipy's DOP853 at rtol 1e-10..1e-11, and a first-order ODE built from ``crane_env.physics.equations.residual`` for
+  scipy's DOP853 at rtol 1e-10..1e-11, and a first-order ODE built from ``crane_env.physics.equations.eom_residual`` for
   Newmark's order of convergence.
 
 DOP853 is used for the references, also for the stiff cabin (k_d = 1e10): at these tolerances the step size is
@@ -35,7 +35,16 @@ from crane_env import (
     TrapezoidalProfile,
     simulate,
 )
-from crane_env.physics.equations import energy, midspan_shape, residual
+from crane_env.physics.equations import (
+    STATUS_NON_FINITE,
+    STATUS_NOT_CONVERGED,
+    energy,
+    midspan_shape,
+    eom_residual,
+    static_state,
+)
+from crane_env.physics.paper_equations import paper_simulate
+from crane_env.physics.simulate import simulate_kernel, trolley_grid
 from helpers import packed_once
 
 # ------------------------------------------------------------------------------------------------------------
@@ -107,7 +116,7 @@ def crane_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float, cab
 
 
 def residual_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float):
-    """z' = f(t, z) from crane_env.physics.equations.residual: R is linear in ddy at fixed (y, dy), so
+    """z' = f(t, z) from crane_env.physics.equations.eom_residual: R is linear in ddy at fixed (y, dy), so
     M = [R(e_j) - R(0)]_j, ddy = -M^-1 R(0)."""
     p = packed_once(p)
     m = p.n_modes + 2
@@ -119,8 +128,8 @@ def residual_ode(p: CraneParams, accel: float, t0: float, x0: float, v0: float):
         x = x0 + v0 * tau + 0.5 * accel * tau * tau
         v = v0 + accel * tau
         y, dy = z[:m], z[m:]
-        r0 = residual(p, x, v, accel, y, dy, zero)
-        mass = np.column_stack([residual(p, x, v, accel, y, dy, eye[j]) - r0 for j in range(m)])
+        r0 = eom_residual(p, x, v, accel, y, dy, zero)
+        mass = np.column_stack([eom_residual(p, x, v, accel, y, dy, eye[j]) - r0 for j in range(m)])
         return np.concatenate([dy, np.linalg.solve(mass, -r0)])
 
     return f
@@ -379,7 +388,7 @@ def test_energy_conserved_without_damping_and_drift_shrinks_as_dt_squared():
 
 
 # ============================================================================================================
-# Newmark's order on the crane, against solve_ivp of crane_env.physics.equations.residual
+# Newmark's order on the crane, against solve_ivp of crane_env.physics.equations.eom_residual
 # ============================================================================================================
 def test_newmark_second_order_on_the_crane_against_solve_ivp():
     p = CraneParams()  # Table 1, N = 5, cabin on k_d = 1e8
@@ -588,20 +597,57 @@ def test_linear_variant_follows_the_linear_pendulum_exactly():
 # ============================================================================================================
 # Failures
 # ============================================================================================================
+def _kernel_run(p, prof, t_end, dt, theta0):
+    """simulate()'s compiled loop at any step (simulate itself refuses steps that do not resolve the model):
+    (steps completed, steps, status of the failed step or 0, out_y, out_ddy)."""
+    t, x, v, a_seg = trolley_grid(prof, t_end, dt)
+    m = p.n_modes + 2
+    y, dy, ddy = np.zeros(m), np.zeros(m), np.zeros(m)
+    static_state(p.packed(), x[0], theta0, y, dy)
+    steps = a_seg.shape[0]
+    out_y, out_dy, out_ddy = (np.empty((steps + 1, m)) for _ in range(3))
+    iters = np.zeros(steps + 1, dtype=np.int64)
+    done = simulate_kernel(p.packed(), x, v, a_seg, dt, 0.25, 0.5, 1e-10, 25, y, dy, ddy, out_y, out_dy, out_ddy,
+                           iters)
+    return done, steps, (int(iters[done + 1]) if done < steps else 0), out_y[:done + 1], out_ddy[:done + 1]
+
+
 def test_failed_integration_raises_never_nan():
     prof = TrapezoidalProfile(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
-    with pytest.raises(NewmarkConvergenceError, match=r"t = 0\.001"):
+    with pytest.raises(NewmarkConvergenceError, match=r"t = 0\.001 s did not converge"):
         simulate(CraneParams(), prof, t_end=1.0, dt=1e-3, max_iter=1)
-    with pytest.raises(NewmarkConvergenceError, match="did not converge"):
-        simulate(CraneParams(), prof, t_end=24.0, dt=2.0, initial_swing_angle=1.2)
-    # absurd steps either raise or return finite numbers; never NaN
+    # absurd steps (simulate refuses them, see test_simulate_refuses_a_step_that_cannot_resolve_the_model): the
+    # compiled loop either stops with a failure status or returns finite numbers; never NaN
+    done, steps, status, _, _ = _kernel_run(CraneParams(), prof, 24.0, 2.0, 1.2)
+    assert done < steps and status == STATUS_NOT_CONVERGED
     for dt in (0.5, 1.0, 2.0, 4.0):
         for theta0 in (0.0, 1.2, 1.5):
-            try:
-                r = simulate(CraneParams(), prof, t_end=24.0, dt=dt, initial_swing_angle=theta0)
-            except NewmarkConvergenceError:
-                continue
-            assert np.all(np.isfinite(r.y)) and np.all(np.isfinite(r.ddy))
+            done, steps, status, y, ddy = _kernel_run(CraneParams(), prof, 24.0, dt, theta0)
+            assert status in (0, STATUS_NOT_CONVERGED, STATUS_NON_FINITE)
+            assert np.all(np.isfinite(y)) and np.all(np.isfinite(ddy))
+
+
+def test_simulate_refuses_a_step_that_cannot_resolve_the_model():
+    # dt = 5 s used to return a peak swing 58 % wrong without a word (Newmark is unconditionally stable)
+    prof = TrapezoidalProfile(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
+    p = CraneParams()
+    for run in (simulate, paper_simulate):
+        with pytest.raises(ValueError, match=r"\.dt = 5\.0 is outside the allowed range \(0, 0\.0373769\] s: it "
+                                             r"does not resolve the swing period 2 pi sqrt\(l_p/g\) = 4\.789 s"):
+            run(p, prof, t_end=30.0, dt=5.0)
+    stiff = p.replace(youngs_modulus=100 * p.youngs_modulus)
+    with pytest.raises(ValueError, match=r"simulate\.dt = 0\.02 .* does not resolve the first beam mode period "
+                                         r"2 pi/omega_1 = 0\.03738 s \("):
+        simulate(stiff, StationaryProfile(14.25), t_end=1.0, dt=0.02)
+    # the defaults and the env's step pass; the cabin's 36 Hz mode is not required to be resolved
+    assert simulate(p, StationaryProfile(14.25), t_end=0.1).dt == pytest.approx(1e-3)
+    r = simulate(p, StationaryProfile(14.25), t_end=0.1, dt=0.02)
+    assert r.dt == pytest.approx(0.02) and 0.02 > 0.1 * 2 * math.pi / p.cabin_frequency
+    for bad in (dict(t_end=0.0), dict(t_end=float("nan")), dict(initial_swing_angle=1.6), dict(max_iter=0),
+                dict(initial_state="rest")):
+        name = next(iter(bad))
+        with pytest.raises(ValueError, match=f"simulate.{name}"):
+            simulate(p, StationaryProfile(14.25), **{"t_end": 0.1, **bad})
 
 
 def test_simulate_from_an_arbitrary_initial_state_rings_down_as_the_closed_form():

@@ -7,7 +7,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
-import pygame  # noqa: F401  (the [render] extra; a missing pygame fails here rather than skipping)
+import pygame  # the [render] extra; a missing pygame fails here rather than skipping
 import pytest
 
 import crane_env  # noqa: F401  (registers the ids)
@@ -88,3 +88,15 @@ def test_render_without_render_mode_warns_and_returns_none():
     assert any("render_mode" in str(w.message) for w in caught)
     assert env.unwrapped._renderer is None  # nothing was drawn
     env.close()
+
+
+def test_rendering_starts_no_audio():
+    """Only pygame's display is initialised (pygame.init() would start the mixer: ALSA/XDG errors without sound,
+    e.g. under gymnasium's check_env)."""
+    for mode in ("rgb_array", "human"):
+        env = gym.make("LadleCrane-v0", render_mode=mode)
+        env.reset(seed=0)
+        env.render()
+        assert pygame.mixer.get_init() is None, mode
+        env.close()
+    assert pygame.mixer.get_init() is None

@@ -110,3 +110,28 @@ def test_residual_penalty_prices_the_correction_and_reaches_the_monitor_return()
     assert "reward_residual" not in i0
     with pytest.raises(ValueError, match="residual_penalty"):
         FeedforwardResidual(gym.make("LadleCrane-v0"), residual_penalty=-1.0)
+
+
+def test_episode_starts_sees_a_new_episode_in_the_observation():
+    from agents.learning.residual_policy import EpisodeStarts
+
+    env = gym.make("LadleCrane-v0", rope_length_range=(3.0, 12.0), target_range=(8.0, 26.25))
+    starts = EpisodeStarts(max_speed=1.2, control_dt=0.1)
+    obs, _ = env.reset(seed=0)
+    assert starts(obs[None]).tolist() == [True]  # the first call
+    for _ in range(60):  # within an episode: never (the trolley at full speed included)
+        obs, *_ = env.step(np.ones(1, np.float32))
+        assert starts(obs[None]).tolist() == [False]
+    new, _ = env.reset(seed=1)
+    assert starts(np.stack([new])).tolist() == [True]
+    # each sign of a new episode on its own, row by row
+    same = np.stack([new, new, new, new])
+    starts(same)
+    moved = same.copy()
+    moved[1, 0] += 0.2 / 10.0  # the target error jumps by 0.2 m (> v_max dt = 0.12 m)
+    moved[2, 8] += 0.01 / 10.0  # the rope is 1 cm longer
+    moved[3, 1] += 0.5 / (0.5 * 28.5)  # the trolley jumps 0.5 m
+    assert starts(moved).tolist() == [False, True, True, True]
+    assert starts(moved[:2]).tolist() == [True, True]  # another batch size
+    starts.reset()
+    assert starts(moved[:2]).tolist() == [True, True]

@@ -3,8 +3,13 @@ tolerances, each checked against a closed form written out here (not taken from 
 
 from __future__ import annotations
 
+import ast
 import json
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +17,9 @@ import pytest
 from crane_env import ConstantSpeedProfile, CraneParams, TrapezoidalProfile, simulate
 from crane_env import studies
 from crane_env.physics.paper_equations import paper_simulate
+from crane_env.studies import runner
+from crane_env.studies.registry import STUDIES
+from crane_env.studies.tables import render_tables
 
 G = 9.81
 
@@ -157,3 +165,104 @@ def test_select_by_name_or_figure_number():
     assert [s.name for s in studies.select(["6", "fig13", "fig05_06"])] == ["fig05_06", "fig13_17"]
     with pytest.raises(SystemExit):
         studies.select(["fig99"])
+
+
+def _git_status(root):
+    return subprocess.run(["git", "status", "--porcelain", "--untracked-files=all"], cwd=root, capture_output=True,
+                          text=True, check=True).stdout
+
+
+def test_quick_run_from_the_repository_root_leaves_the_work_tree_alone():
+    """No --out: a fresh scratch folder (path printed); docs/figures and docs/paper-comparison.md untouched."""
+    root = Path(__file__).resolve().parents[1]
+    before = _git_status(root)
+    res = subprocess.run([sys.executable, "-m", "crane_env.studies", "--quick", "--only", "fig04", "--jobs", "1",
+                          "--no-progress"], cwd=root, capture_output=True, text=True, timeout=600,
+                         env={**os.environ, "MPLBACKEND": "Agg"})
+    assert res.returncode == 0, res.stderr
+    assert _git_status(root) == before
+    folder = Path(res.stdout.split("output folder ", 1)[1].splitlines()[0])
+    assert root not in folder.resolve().parents
+    assert (folder / "fig04_speed_patterns.png").is_file() and (folder / "comparison_table.md").is_file()
+
+
+def test_update_docs_rewrites_only_the_generated_blocks(tmp_path):
+    doc = tmp_path / "doc.md"
+    doc.write_text("intro\n<!-- BEGIN GENERATED: figures -->\nold\n<!-- END GENERATED: figures -->\noutro\n")
+    out = tmp_path / "figs"
+    assert studies.main(["--quick", "--only", "fig04", "--jobs", "1", "--no-progress", "--out", str(out),
+                         "--update-docs", str(doc)]) == 0
+    text = doc.read_text()
+    assert text.startswith("intro\n") and text.endswith("outro\n") and "old" not in text
+    assert "![fig04_speed_patterns.png](figures/fig04_speed_patterns.png)" in text
+    assert not (out / "comparison_table.md").exists()
+
+
+def test_studies_import_only_the_physics_layer():
+    """crane_env.studies uses crane_env.physics only: no import of crane_env.envs, agents, torch or gymnasium."""
+    folder = Path(studies.__file__).resolve().parent
+    for path in folder.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                mods = [("." * node.level) + (node.module or "")]
+            elif isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            else:
+                continue
+            for mod in mods:
+                top = mod.split(".")[0]
+                assert top not in ("agents", "gymnasium", "torch", "stable_baselines3"), (path.name, mod)
+                if mod.startswith("crane_env.") or mod.startswith(".."):
+                    assert mod.startswith(("crane_env.physics", "..physics")), (path.name, mod)
+                assert mod != "crane_env", (path.name, mod)
+
+
+def test_render_tables_leaves_out_the_blocks_of_studies_not_run(quick_run):
+    """One function per table: each block appears only with the studies it needs, and the full set is what the
+    run wrote to comparison_table.md."""
+    out, numbers = quick_run
+    assert render_tables({}) == {}
+    assert list(render_tables({"statics": numbers["statics"]})) == ["statics"]
+    assert list(render_tables({"fig13_17": numbers["fig13_17"]})) == ["comparison", "details", "cabin_convergence"]
+    speed = render_tables({"fig05_06": numbers["fig05_06"]})
+    assert list(speed) == ["comparison", "start_condition"]
+    assert len(speed["comparison"].splitlines()) == 2 + 5            # header, rule, five rows of Figs. 5-6
+    assert len(speed["start_condition"].splitlines()) == 2 + 3       # three speeds, no damping rows without fig14
+    with_damping = render_tables({"fig05_06": numbers["fig05_06"], "fig14": numbers["fig14"]})
+    assert len(with_damping["start_condition"].splitlines()) == 2 + 3 + 2
+    text = (out / "comparison_table.md").read_text()
+    for name, body in render_tables(numbers).items():
+        assert f"## {name}\n\n{body}\n" in text, name
+
+
+def test_serial_run_gives_the_numbers_of_the_pool(quick_run, tmp_path):
+    """--jobs 1 (in this process) and the process pool run the same cases and assemble the same numbers."""
+    numbers = studies.run_studies(studies.select(["fig02"]), tmp_path, quick=True, jobs=1, progress=False)
+    assert numbers["fig02"] == quick_run[1]["fig02"]
+    assert numbers["_meta"]["figures"] == ["fig02_moving_mass.png"]
+
+
+def test_without_tqdm_the_bar_is_a_silent_stand_in(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "tqdm", None)   # import tqdm now raises ImportError
+    assert isinstance(runner._progress_bar(3, True), runner.NoBar)
+    numbers = studies.run_studies(studies.select(["fig04"]), tmp_path, quick=True, jobs=1, progress=True)
+    assert numbers["_meta"]["figures"] == ["fig04_speed_patterns.png"]
+    assert capsys.readouterr().err == ""
+
+
+def test_the_package_facade_names_what_scripts_use():
+    """tests and benchmarks/bench_studies.py import these from crane_env.studies."""
+    for name in ("Study", "main", "moving_force_midspan", "run_studies", "select", "warm_up"):
+        assert callable(getattr(studies, name)), name
+    assert [s.name for s in studies.select(None)] == list(STUDIES)
+
+
+def test_studies_modules_and_functions_stay_small():
+    """Issue 9: the studies are split by concern; no module over ~500 lines, no function over 60."""
+    folder = Path(studies.__file__).resolve().parent
+    for path in folder.glob("*.py"):
+        text = path.read_text()
+        assert len(text.splitlines()) <= 550, path.name
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                assert node.end_lineno - node.lineno < 60, (path.name, node.name)

@@ -1,13 +1,17 @@
-"""train.py: short PPO and SAC runs (DummyVecEnv and the batched env), the run folder, save/load round trip,
---resume, interruption (a KeyboardInterrupt and a real SIGINT), hyperparameter files and overrides."""
+"""Training runs (agents.learning.experiment, .hyperparams, .callbacks; train.py is their command line): short
+PPO and SAC runs (DummyVecEnv, SubprocVecEnv off the main thread, the batched env), the run folder, save/load
+round trip, --resume (also past a corrupt checkpoint), interruption (a KeyboardInterrupt, a real SIGINT, a stop
+request from another thread), export to one self-describing file, hyperparameter files and overrides, and a
+failed start leaving no run folder."""
 
 from __future__ import annotations
 
-import importlib.util
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import gymnasium as gym
@@ -17,20 +21,37 @@ import yaml
 from stable_baselines3.common.callbacks import BaseCallback
 
 import crane_env  # noqa: F401
-from agents.learning.policy import fine_features, load_policy
+from agents.learning import experiment, hyperparams
+from agents.learning.experiment import INTERRUPTED, latest_checkpoint, plan_run
+from agents.learning.features import fine_features
+from agents.learning.hyperparams import ConfigError
+from agents.learning.policy import load_policy
+from agents.learning.residual_policy import ResidualPredictor
 
 ROOT = Path(__file__).resolve().parents[1]
-spec = importlib.util.spec_from_file_location("train_script", ROOT / "train.py")
-train = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(train)
 
 # Tiny networks and rollouts: a few hundred steps in a few seconds.
-PPO_FAST = ["-p", "n_steps=64", "batch_size=64", "n_epochs=2",
-            "policy_kwargs=dict(net_arch=[16, 16], log_std_init=-1.0)"]
-SAC_FAST = ["-p", "learning_starts=64", "batch_size=32", "buffer_size=2000",
-            "policy_kwargs=dict(net_arch=[16, 16])"]
-COMMON = ["--no-progress", "--verbose", "0", "--eval-episodes", "1"]
-SHORT_EPISODES = ["--env-kwargs", "episode_time_limit=8.0"]
+PPO_FAST = {"n_steps": 64, "batch_size": 64, "n_epochs": 2, "policy_kwargs": "dict(net_arch=[16, 16], log_std_init=-1.0)"}
+SAC_FAST = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000, "policy_kwargs": "dict(net_arch=[16, 16])"}
+COMMON = {"progress": False, "verbose": 0, "eval_episodes": 1}
+SHORT_EPISODES = {"episode_time_limit": 8.0}
+
+
+def run_training(extra_callbacks=(), stop=None, **options) -> int:
+    """plan_run + train, as ``python train.py`` with these options (recorded as its command line)."""
+    command = "train.py " + " ".join(f"--{k.replace('_', '-')} {v}" for k, v in options.items())
+    return experiment.train(plan_run(**{**COMMON, **options}, command=command), extra_callbacks=extra_callbacks,
+                            stop=stop)
+
+
+def ppo(run_dir, seed=0, timesteps=256, **options) -> dict:
+    return dict(algo="ppo", timesteps=timesteps, n_envs=2, seed=seed, run_dir=run_dir, params=dict(PPO_FAST),
+                **options)
+
+
+def cli(*args, timeout=120):
+    return subprocess.run([sys.executable, "train.py", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout)
 
 
 class Capture(BaseCallback):
@@ -104,11 +125,14 @@ def _scalar_tags(run_dir: Path) -> dict[str, list]:
 def ppo_run(tmp_path_factory):
     run = tmp_path_factory.mktemp("runs") / "ppo_smoke"
     cap = Capture()
-    rc = train.main(["--algo", "ppo", "--timesteps", "256", "--n-envs", "2", "--seed", "3", "--run-dir", str(run),
-                     "--eval-freq", "128", "--checkpoint-freq", "128", *COMMON, *PPO_FAST, *SHORT_EPISODES],
-                    extra_callbacks=[cap])
+    rc = run_ppo_smoke(run, cap)
     assert rc == 0
     return run, cap.model_ref
+
+
+def run_ppo_smoke(run_dir, cap, seed=3):
+    return run_training(**ppo(run_dir, seed=seed, eval_freq=128, checkpoint_freq=128, env_kwargs=SHORT_EPISODES),
+               extra_callbacks=[cap])
 
 
 def test_ppo_run_folder_holds_model_normalisation_config_command_and_logs(ppo_run):
@@ -139,7 +163,7 @@ def test_ppo_run_folder_holds_model_normalisation_config_command_and_logs(ppo_ru
 
 def test_hyperparams_yml_of_a_run_repeats_it(ppo_run):
     run, _ = ppo_run
-    hp = train.read_hyperparams(run / "hyperparams.yml", "ppo", "LadleCrane-v0")
+    hp = hyperparams.read_hyperparams(run / "hyperparams.yml", "ppo", "LadleCrane-v0")
     cfg = yaml.safe_load((run / "config.yml").read_text())
     assert hp == cfg["hyperparams"]
 
@@ -152,13 +176,11 @@ def test_load_policy_on_the_run_folder_predicts_what_the_trained_model_does_on_r
     # The recipe is a residual on the zv_fast feed-forward (FeedforwardResidual): the network sees the raw
     # observation, fine_features and the plan's features, normalised by VecNormalize, and its output is added
     # to the feed-forward's command.
-    from agents.learning.residual_policy import ResidualPredictor
-
     cfg = yaml.safe_load((run / "config.yml").read_text())
     (res_kwargs,) = [next(iter(w.values())) for w in cfg["hyperparams"]["env_wrapper"]
                      if isinstance(w, dict) and "agents.learning.residual_policy.FeedforwardResidual" in w]
     assert res_kwargs["feedforward"] == "zv_fast"
-    ref = ResidualPredictor(**res_kwargs)
+    ref = ResidualPredictor.for_wrapper(res_kwargs)
     u_ff, inputs, _ = ref.inputs(obs, None, None)
     u_rl, _ = model.predict(vn.normalize_obs(inputs), deterministic=True)
     expected = ref.action(u_ff, u_rl.reshape(-1)).astype(np.float32).reshape(-1, 1)
@@ -177,14 +199,13 @@ def test_load_policy_on_the_run_folder_predicts_what_the_trained_model_does_on_r
 
 
 def test_resume_continues_the_step_count_in_the_same_tensorboard_run(ppo_run, tmp_path):
-    import shutil
-
     src, _ = ppo_run
-    run = tmp_path / "resumed"
-    shutil.copytree(src, run)
+    run_dir = tmp_path / "resumed"
+    shutil.copytree(src, run_dir)
+    run = run_dir
     cap = Capture()
-    rc = train.main(["--resume", str(run), "--timesteps", "512", "--no-progress", "--verbose", "0"],
-                    extra_callbacks=[cap])
+    rc = experiment.train(plan_run(resume=run, timesteps=512, progress=False, verbose=0,
+                                   command=f"train.py --resume {run} --timesteps 512"), extra_callbacks=[cap])
     assert rc == 0
     assert cap.model_ref.num_timesteps == 512
     cfg = yaml.safe_load((run / "config.yml").read_text())
@@ -195,21 +216,40 @@ def test_resume_continues_the_step_count_in_the_same_tensorboard_run(ppo_run, tm
     steps = _scalar_tags(run)["time/fps"]  # one TensorBoard run, steps continuing past 256
     assert max(steps) > 256 and min(steps) <= 256
     # Nothing to do once the run has its steps.
-    assert train.main(["--resume", str(run), "--timesteps", "512", "--no-progress", "--verbose", "0"]) == 0
+    assert experiment.train(plan_run(resume=run, timesteps=512, progress=False, verbose=0)) == 0
+
+
+def test_resume_falls_back_past_a_corrupt_last_checkpoint_and_says_so(ppo_run, tmp_path, capsys):
+    src, _ = ppo_run
+    run_dir = tmp_path / "corrupt"
+    shutil.copytree(src, run_dir)
+    last = run_dir / "checkpoints" / "model_256_steps.zip"
+    last.write_bytes(last.read_bytes()[:1000])  # truncated, as by a crash while saving
+    cap = Capture()
+    capsys.readouterr()
+    plan = plan_run(resume=run_dir, timesteps=384, progress=False, verbose=0)
+    err = capsys.readouterr().err
+    assert "model_256_steps.zip is unreadable" in err and "falling back to model_128_steps.zip" in err
+    assert plan.checkpoint == (run_dir / "checkpoints" / "model_128_steps.zip", 128)
+    assert experiment.train(plan, extra_callbacks=[cap]) == 0
+    assert cap.model_ref.num_timesteps == 384
+    cfg = yaml.safe_load((run_dir / "config.yml").read_text())
+    assert cfg["resumed"][0]["from_steps"] == 128
+    for ck in (run_dir / "checkpoints").glob("*.zip"):
+        ck.write_bytes(b"broken")
+    with pytest.raises(ConfigError, match="no readable checkpoint"):
+        plan_run(resume=run_dir, progress=False)
 
 
 def test_the_seed_fixes_the_run(ppo_run, tmp_path):
     run, model = ppo_run
     again = tmp_path / "again"
     cap = Capture()
-    assert train.main(["--algo", "ppo", "--timesteps", "256", "--n-envs", "2", "--seed", "3", "--run-dir", str(again),
-                       "--eval-freq", "128", "--checkpoint-freq", "128", *COMMON, *PPO_FAST, *SHORT_EPISODES],
-                      extra_callbacks=[cap]) == 0
+    assert run_ppo_smoke(again, cap) == 0
     obs = _raw_obs()
     np.testing.assert_array_equal(load_policy(again).predict(obs)[0], load_policy(run).predict(obs)[0])
     other = tmp_path / "other_seed"
-    assert train.main(["--algo", "ppo", "--timesteps", "256", "--n-envs", "2", "--seed", "4", "--run-dir", str(other),
-                       "--eval-freq", "0", "--checkpoint-freq", "0", *COMMON, *PPO_FAST, *SHORT_EPISODES]) == 0
+    assert run_training(**ppo(other, seed=4, eval_freq=0, checkpoint_freq=0, env_kwargs=SHORT_EPISODES)) == 0
     # (compare the networks: the composed actions saturate at a_max where the feed-forward commands it)
     probe = np.random.default_rng(0).normal(size=(16, load_policy(run).observation_space.shape[0]))
     probe = probe.astype(np.float32)
@@ -219,16 +259,15 @@ def test_the_seed_fixes_the_run(ppo_run, tmp_path):
 
 def test_resume_refuses_to_change_the_recipe(ppo_run):
     run, _ = ppo_run
-    with pytest.raises(SystemExit, match="--n-envs"):
-        train.main(["--resume", str(run), "--n-envs", "4"])
+    with pytest.raises(ConfigError, match="--n-envs"):
+        plan_run(resume=run, n_envs=4)
 
 
 def test_keyboard_interrupt_saves_a_loadable_model_and_normalisation(tmp_path):
-    run = tmp_path / "interrupted"
-    rc = train.main(["--algo", "ppo", "--timesteps", "100000", "--n-envs", "2", "--seed", "0", "--run-dir", str(run),
-                     "--eval-freq", "0", "--checkpoint-freq", "0", *COMMON, *PPO_FAST],
-                    extra_callbacks=[RaiseAt(100)])
-    assert rc == train.INTERRUPTED
+    run_dir = tmp_path / "interrupted"
+    rc = run_training(**ppo(run_dir, timesteps=100000, eval_freq=0, checkpoint_freq=0), extra_callbacks=[RaiseAt(100)])
+    assert rc == INTERRUPTED
+    run = run_dir
     cfg = yaml.safe_load((run / "config.yml").read_text())
     assert cfg["status"] == "interrupted"
     assert 0 < cfg["num_timesteps"] < 100000
@@ -238,17 +277,16 @@ def test_keyboard_interrupt_saves_a_loadable_model_and_normalisation(tmp_path):
     action, _ = policy.predict(_raw_obs(1, 3))
     assert action.shape == (3, 1) and np.all(np.isfinite(action))
     # The interruption left a checkpoint, so --resume picks up from there.
-    ck = train.latest_checkpoint(run)
+    ck = latest_checkpoint(run)
     assert ck is not None and ck[1] == cfg["num_timesteps"]
 
 
 def test_sigint_stops_at_the_next_step_and_saves(tmp_path):
-    run = tmp_path / "sigint"
+    run_dir = tmp_path / "sigint"
     before = signal.getsignal(signal.SIGINT)
-    rc = train.main(["--algo", "ppo", "--timesteps", "100000", "--n-envs", "2", "--seed", "0", "--run-dir", str(run),
-                     "--eval-freq", "0", "--checkpoint-freq", "0", *COMMON, *PPO_FAST],
-                    extra_callbacks=[SigintAt(50)])
-    assert rc == train.INTERRUPTED
+    rc = run_training(**ppo(run_dir, timesteps=100000, eval_freq=0, checkpoint_freq=0), extra_callbacks=[SigintAt(50)])
+    assert rc == INTERRUPTED
+    run = run_dir
     assert signal.getsignal(signal.SIGINT) is before  # handler restored
     cfg = yaml.safe_load((run / "config.yml").read_text())
     # The signal arrives during step 50 (2 envs): training stops at the end of the next step.
@@ -258,16 +296,15 @@ def test_sigint_stops_at_the_next_step_and_saves(tmp_path):
 
 @pytest.mark.parametrize("algo,vec", [("ppo", "batched"), ("sac", "dummy"), ("sac", "batched")])
 def test_short_training_runs_for_each_algorithm_and_vec_env(tmp_path, algo, vec):
-    run = tmp_path / f"{algo}_{vec}"
-    fast = PPO_FAST if algo == "ppo" else SAC_FAST
-    n_envs = "2" if algo == "ppo" else "1"
-    # The batched env steps all cranes in one kernel call: no per-env wrappers (the recipe's TargetMix).
-    no_env_wrapper = ["-p", "env_wrapper=null"] if vec == "batched" else []
+    run_dir = tmp_path / f"{algo}_{vec}"
+    params = dict(PPO_FAST if algo == "ppo" else SAC_FAST)
+    if vec == "batched":  # the batched env steps all cranes in one kernel call: no per-env wrappers (TargetMix)
+        params["env_wrapper"] = None
     cap = Capture()
-    rc = train.main(["--algo", algo, "--timesteps", "256", "--n-envs", n_envs, "--seed", "5", "--vec", vec,
-                     "--run-dir", str(run), "--eval-freq", "96", "--checkpoint-freq", "0", *COMMON, *fast,
-                     *no_env_wrapper, *SHORT_EPISODES], extra_callbacks=[cap])
+    rc = run_training(algo=algo, timesteps=256, n_envs=2 if algo == "ppo" else 1, seed=5, vec=vec, run_dir=run_dir,
+             eval_freq=96, checkpoint_freq=0, params=params, env_kwargs=SHORT_EPISODES, extra_callbacks=[cap])
     assert rc == 0
+    run = run_dir
     model = cap.model_ref
     assert model.num_timesteps == 256
     if algo == "sac":
@@ -285,44 +322,100 @@ def test_short_training_runs_for_each_algorithm_and_vec_env(tmp_path, algo, vec)
 
 
 # ---------------------------------------------------------------------------------------------------------------
+def test_training_runs_off_the_main_thread_and_stops_on_request(tmp_path):
+    # SubprocVecEnv workers start off the main thread too (no signal.signal there), and a stop request from
+    # another thread ends the run at the next step, saved.
+    stop = threading.Event()
+
+    class StopAt(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls == 20:
+                stop.set()
+            return True
+
+    result = {}
+    plan = plan_run(**COMMON, **ppo(tmp_path / "thread", timesteps=100000, vec="subproc", eval_freq=0,
+                                    checkpoint_freq=0))
+    worker = threading.Thread(target=lambda: result.update(rc=experiment.train(plan, extra_callbacks=[StopAt()],
+                                                                                stop=stop)))
+    worker.start()
+    worker.join(timeout=120)
+    assert result.get("rc") == INTERRUPTED
+    cfg = yaml.safe_load((tmp_path / "thread" / "config.yml").read_text())
+    assert cfg["status"] == "interrupted" and cfg["num_timesteps"] == 2 * 21
+
+
+def test_export_writes_one_self_describing_file_that_predicts_as_the_run(ppo_run, tmp_path):
+    run_dir, _ = ppo_run
+    out = experiment.export_policy(run_dir, "smoke", "best", tmp_path, command="python train.py --export ...")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["smoke.zip"]
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copyfile(out, alone / "smoke.zip")  # copied on its own
+    exported = load_policy(alone / "smoke.zip")
+    from_run = load_policy(run_dir / "best_model.zip")  # the run's model with its best_model_vecnormalize.pkl
+    assert from_run.vecnormalize_path == run_dir / "best_model_vecnormalize.pkl"
+    assert exported.vecnormalize_path is None and exported.metadata["run"] == run_dir.name
+    assert exported.env_kwargs == from_run.env_kwargs and exported.residual_kwargs == from_run.residual_kwargs
+    obs = _raw_obs()
+    np.testing.assert_array_equal(exported.predict(obs)[0], from_run.predict(obs)[0])
+
+
+# ---------------------------------------------------------------------------------------------------------------
 def test_key_value_and_json_arguments():
-    assert train.parse_key_values(["a=1", "b=true", "c=[1, 2]", "d=x"], "t") == {"a": 1, "b": True, "c": [1, 2],
-                                                                                "d": "x"}
-    assert train.parse_key_values(['{"swing_weight": 300, "target": 20.0}'], "t") == {"swing_weight": 300,
-                                                                                      "target": 20.0}
-    with pytest.raises(SystemExit, match="key=value"):
-        train.parse_key_values(["novalue"], "--env-kwargs")
+    parse = hyperparams.parse_key_values
+    assert parse(["a=1", "b=true", "c=[1, 2]", "d=x"], "t") == {"a": 1, "b": True, "c": [1, 2], "d": "x"}
+    assert parse(['{"swing_weight": 300, "target": 20.0}'], "t") == {"swing_weight": 300, "target": 20.0}
+    with pytest.raises(ConfigError, match="key=value"):
+        parse(["novalue"], "--env-kwargs")
 
 
 def test_shipped_hyperparameter_files_have_a_section_per_env_and_build_models():
     direct = ROOT / "agents" / "hyperparams" / "ppo_direct.yml"  # the recipe of agents/policies/ppo_direct.zip
-    for algo, path in (("ppo", train.default_hyperparams_file("ppo")), ("sac", train.default_hyperparams_file("sac")),
-                       ("ppo", direct)):
+    for algo, path in (("ppo", hyperparams.default_hyperparams_file("ppo")),
+                       ("sac", hyperparams.default_hyperparams_file("sac")), ("ppo", direct)):
         for env_id in ("LadleCrane-v0", "LadleCraneRandom-v0"):
-            hp = train.read_hyperparams(path, algo, env_id)
-            kwargs = train.model_kwargs(algo, hp)
+            hp = hyperparams.read_hyperparams(path, algo, env_id)
+            kwargs = hyperparams.model_kwargs(algo, hp)
             assert "policy_kwargs" in kwargs and isinstance(kwargs["policy_kwargs"], dict)
-            assert not set(kwargs) & set(train.META_KEYS)
-            assert train.normalize_kwargs(hp)["gamma"] == hp["gamma"]
-        assert train.read_hyperparams(train.default_hyperparams_file(algo), algo, "Pendulum-v1")["policy"] == \
-            "MlpPolicy"  # the default section
+            assert not set(kwargs) & set(hyperparams.META_KEYS)
+            hyperparams.check_model_kwargs(algo, kwargs)
+            assert hyperparams.normalize_kwargs(hp)["gamma"] == hp["gamma"]
+            for key in ("env_wrapper", "vec_env_wrapper"):  # every recipe class path imports
+                for class_path, _ in hyperparams.wrapper_specs(hp.get(key), key):
+                    assert isinstance(hyperparams.import_object(class_path), type)
+        assert hyperparams.read_hyperparams(hyperparams.default_hyperparams_file(algo), algo,
+                                            "Pendulum-v1")["policy"] == "MlpPolicy"  # the default section
 
 
 def test_batched_vec_env_refuses_per_env_wrappers(tmp_path):
-    with pytest.raises(SystemExit, match="TargetMix"):
-        train.main(["--vec", "batched", "--run-dir", str(tmp_path / "b"), "--timesteps", "64", *COMMON])
+    with pytest.raises(ConfigError, match="TargetMix"):
+        plan_run(vec="batched", run_dir=tmp_path / "b", timesteps=64, **COMMON)
 
 
 def test_bad_arguments_give_clear_errors(tmp_path):
-    with pytest.raises(SystemExit, match="--n-envs = 0 must be >= 1"):
-        train.main(["--n-envs", "0", "--run-dir", str(tmp_path / "x")])
-    with pytest.raises(SystemExit, match="not found"):
-        train.main(["--hyperparams", str(tmp_path / "missing.yml"), "--run-dir", str(tmp_path / "y")])
-    with pytest.raises(SystemExit, match="no checkpoint|config.yml not found"):
-        train.main(["--resume", str(tmp_path / "not_a_run")])
+    with pytest.raises(ConfigError, match="--n-envs = 0 must be >= 1"):
+        plan_run(n_envs=0, run_dir=tmp_path / "x")
+    with pytest.raises(ConfigError, match="not found"):
+        plan_run(hyperparams=tmp_path / "missing.yml", run_dir=tmp_path / "y")
+    with pytest.raises(ConfigError, match="no checkpoint|config.yml not found"):
+        plan_run(resume=tmp_path / "not_a_run")
     with pytest.raises(ValueError, match="swing_weight"):
-        train.main(["--run-dir", str(tmp_path / "z"), "--timesteps", "64", "--env-kwargs", "swing_weight=nan",
-                    *COMMON])
+        plan_run(run_dir=tmp_path / "z", timesteps=64, env_kwargs={"swing_weight": float("nan")}, **COMMON)
+    with pytest.raises(ConfigError, match="no_such_arg"):
+        plan_run(run_dir=tmp_path / "v", env_kwargs={"no_such_arg": 1})
+    with pytest.raises(ConfigError, match=r"unknown hyperparameter\(s\) \['n_stepz'\]"):
+        plan_run(run_dir=tmp_path / "w", params={"n_stepz": 64})
+    assert not any(tmp_path.iterdir())  # no run folder for a run that did not start
+
+
+def test_command_line_failed_starts_leave_no_run_folder(tmp_path):
+    for args, what in ((["-p", "no_such_key=1"], "no_such_key"), (["--env-kwargs", "no_such_arg=1"], "no_such_arg")):
+        out = cli("--run-dir", str(tmp_path / "run"), "--timesteps", "64", "--no-progress", *args)
+        assert out.returncode == 2, out.stderr[-2000:]
+        assert out.stderr.startswith("train.py: ") and what in out.stderr and "Traceback" not in out.stderr
+        assert not (tmp_path / "run").exists()
+    assert cli("--help").returncode == 0
 
 
 def test_rl_zoo3_trains_with_the_project_hyperparameter_file(tmp_path):

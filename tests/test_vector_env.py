@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -104,10 +106,11 @@ def test_a_time_limit_shorter_than_the_episode_time_limit_acts_as_gymnasium_make
 
 
 def test_a_physics_failure_ends_only_that_crane_and_matches_the_single_env():
-    # A 1 mm rope with the payload swung out by 1.2 rad makes Newton fail after a few steps (per-env reset options).
-    bad = {"rope_length": 0.001, "initial_swing_angle": 1.2}
-    vec = LadleCraneVectorEnv(3, parallel_threshold=1, adaptive_kernel=False)
-    singles = [gym.make("LadleCrane-v0") for _ in range(3)]
+    # With 3 Newton iterations, a 0.1 m rope with the payload swung out by 1.2 rad makes Newton fail (per-env reset
+    # options); the other cranes, on the nominal move, do not.
+    bad = {"rope_length": 0.1, "initial_swing_angle": 1.2}
+    vec = LadleCraneVectorEnv(3, parallel_threshold=1, adaptive_kernel=False, newton_max_iter=3)
+    singles = [gym.make("LadleCrane-v0", newton_max_iter=3) for _ in range(3)]
     obs, _ = vec.reset(seed=5, options=[{}, bad, {}])
     for i, e in enumerate(singles):
         o, _ = e.reset(seed=5 + i, options=bad if i == 1 else None)
@@ -133,8 +136,8 @@ def test_a_physics_failure_ends_only_that_crane_and_matches_the_single_env():
             assert np.isfinite(obs).all() and rew[1] < -90.0  # failure penalty, state kept at the last good one
         if failed_at is not None and t > failed_at + 1:
             break
-    assert failed_at is not None, "the 1 mm rope did not fail"
-    assert vec._flags[:, F_STATUS].tolist() == [0, 0, 0]  # reset crane runs again; the others never stopped
+    assert failed_at is not None, "the 0.1 m rope did not fail"
+    assert vec._batch.flags[:, F_STATUS].tolist() == [0, 0, 0]  # reset crane runs again; the others never stopped
     assert info["time"][0] == pytest.approx(0.1 * (t + 1))
     assert info["time"][1] == pytest.approx(0.1 * (t - failed_at - 1))
 
@@ -173,7 +176,7 @@ def test_bad_actions_raise_clear_errors_without_changing_state():
     with pytest.raises(RuntimeError, match="reset"):
         vec.step(np.zeros((4, 1)))
     vec.reset(seed=0)
-    state = vec._state.copy()
+    state = vec._batch.state.copy()
     for bad_shape in (np.zeros((4, 2)), np.zeros((3, 1)), np.zeros((1, 4)), np.zeros(5)):
         with pytest.raises(ValueError, match=r"shape \(4, 1\)"):
             vec.step(bad_shape)
@@ -186,7 +189,7 @@ def test_bad_actions_raise_clear_errors_without_changing_state():
         vec.step(a)
     with pytest.raises(ValueError, match="numeric"):
         vec.step([["a"], ["b"], ["c"], ["d"]])
-    np.testing.assert_array_equal(vec._state, state)
+    np.testing.assert_array_equal(vec._batch.state, state)
     vec.step(np.zeros(4))  # shape (B,) is accepted
     # NEXT_STEP: the action of a sub-env being autoreset is not used (as in SyncVectorEnv), so it is not checked.
     short = LadleCraneVectorEnv(2, episode_time_limit=0.1)
@@ -235,6 +238,39 @@ def test_render_rgb_array_of_env_0():
     single.close()
     with pytest.raises(ValueError, match="render_mode"):
         LadleCraneVectorEnv(2, render_mode="human")
+
+
+def test_no_hidden_single_env_inside_and_the_config_is_shared_validation():
+    vec = LadleCraneVectorEnv(3, max_speed=0.9)
+    assert not any(isinstance(v, crane_env.LadleCraneEnv) for v in vars(vec).values())
+    assert vec.config == crane_env.LadleCraneEnv(max_speed=0.9).config
+    assert vec.config.max_episode_steps == 900 and vec.max_speed == 0.9
+    with pytest.raises(ValueError, match=r"LadleCraneEnv.physics_dt = 5.0 is outside the allowed range"):
+        LadleCraneVectorEnv(2, physics_dt=5.0, control_dt=5.0)
+
+
+def test_importing_or_building_a_small_vector_env_changes_no_numba_setting():
+    """The threading layer is chosen when a vector env first needs the threaded kernel, and only then."""
+    import subprocess
+    import sys
+
+    code = """
+import numba
+before = numba.config.THREADING_LAYER
+import crane_env.envs.vector_env as v
+assert numba.config.THREADING_LAYER == before, ("import", numba.config.THREADING_LAYER)
+v.LadleCraneVectorEnv(2)  # below the threshold: serial kernel only
+assert numba.config.THREADING_LAYER == before, ("serial", numba.config.THREADING_LAYER)
+v.LadleCraneVectorEnv(2, parallel_threshold=1, threading_layer=None)  # numba's own choice
+assert numba.config.THREADING_LAYER == before, ("None", numba.config.THREADING_LAYER)
+v.LadleCraneVectorEnv(2, parallel_threshold=1)
+assert numba.config.THREADING_LAYER == "workqueue", numba.config.THREADING_LAYER
+print("ok", before)
+"""
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_THREADING_LAYER"}
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["ok", "default"]
 
 
 # ---- SB3 adapter -------------------------------------------------------------------------------------------------
@@ -313,7 +349,7 @@ def test_sb3_adapter_seed_attrs_methods_and_wrappers():
     assert len({p.rope_length for p in ropes}) == 3
     assert env.env_method("get_wrapper_attr", "max_acceleration") == [0.5] * 3
     states = env.env_method("physical_state", indices=[2])
-    assert states[0]["swing_angle"] == env.venv._out[2, O_TH]
+    assert states[0]["swing_angle"] == env.venv._batch.out[2, O_TH]
     assert env.env_is_wrapped(Monitor) == [True] * 3
     with pytest.raises(NotImplementedError):
         env.set_attr("max_speed", 2.0)

@@ -23,10 +23,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
+from scipy import signal, stats
+
+from crane_env.envs.spec import DELIVERY_TOLERANCE
 
 __all__ = [
     "METRIC_UNITS",
+    "PAIRED_METRICS",
     "WK_PARAMETERS",
     "EpisodeHistory",
     "control_effort",
@@ -34,8 +37,10 @@ __all__ = [
     "history_from_infos",
     "history_from_simulation",
     "iso_weighted_rms",
+    "paired_differences",
     "residual_rms",
     "settle_time",
+    "summarise",
     "time_rms",
     "wk_filter",
     "wk_gain",
@@ -163,7 +168,7 @@ def history_from_simulation(result, target: float | None = None) -> EpisodeHisto
 
 # ---------------------------------------------------------------------------------------------------------------
 # Building blocks on plain arrays
-def settle_time(t, values, reference: float, tolerance: float = 0.02) -> float:
+def settle_time(t, values, reference: float, tolerance: float = DELIVERY_TOLERANCE) -> float:
     """First time from which ``|values - reference| <= tolerance`` holds to the end of the record (the first
     sample of the final in-band run); NaN if the last sample is outside the band."""
     t = np.asarray(t, dtype=float)
@@ -278,7 +283,8 @@ def iso_weighted_rms(t, acceleration) -> float:
 
 
 # ---------------------------------------------------------------------------------------------------------------
-def episode_metrics(h: EpisodeHistory, *, position_tolerance: float = 0.02, residual_window: float = 5.0) -> dict:
+def episode_metrics(h: EpisodeHistory, *, position_tolerance: float = DELIVERY_TOLERANCE,
+                    residual_window: float = 5.0) -> dict:
     """Every metric of one episode (units: :data:`METRIC_UNITS`); see docs/evaluation.md for the definitions."""
     t = h.t
     omega = math.sqrt(h.gravity / h.rope_length)
@@ -302,3 +308,35 @@ def episode_metrics(h: EpisodeHistory, *, position_tolerance: float = 0.02, resi
         "rms_trolley_acceleration": rms_a,
         "peak_trolley_speed": float(np.max(np.abs(h.trolley_velocity))),
     }
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# Statistics over episodes
+def summarise(values) -> dict:
+    """n (finite values), n_missing, mean, std (ddof 1), 95 % CI (Student t) of the finite values."""
+    v = np.asarray(list(values), dtype=float)
+    fin = v[np.isfinite(v)]
+    n = int(fin.size)
+    out = {"n": n, "n_missing": int(v.size - n), "mean": math.nan, "std": math.nan, "ci95_low": math.nan,
+           "ci95_high": math.nan}
+    if n:
+        mean = float(fin.mean())
+        out["mean"] = mean
+        out["ci95_low"] = out["ci95_high"] = mean
+        if n > 1:
+            std = float(fin.std(ddof=1))
+            half = float(stats.t.ppf(0.975, n - 1) * std / math.sqrt(n))
+            out.update(std=std, ci95_low=mean - half, ci95_high=mean + half)
+    return out
+
+
+#: The metrics whose paired differences the evaluation reports.
+PAIRED_METRICS = ("residual_swing", "settle_time", "transfer_time")
+
+
+def paired_differences(per_episode: dict, reference: str, names, metrics=PAIRED_METRICS) -> dict:
+    """Mean paired difference (reference - other) per metric over the episodes both finished, with 95 % CI:
+    {name: {metric: :func:`summarise` of the differences}} for every name but ``reference``."""
+    ref = per_episode[reference]
+    return {name: {m: summarise([a[m] - b[m] for a, b in zip(ref, per_episode[name])]) for m in metrics}
+            for name in names if name != reference}

@@ -2,7 +2,7 @@
 # Read by train.py (python train.py --algo ppo) and by rl-zoo3:
 #   python -m rl_zoo3.train --algo ppo --env LadleCrane-v0 --gym-packages crane_env \
 #       --conf-file agents/hyperparams/ppo.yml
-# The LadleCrane-v0 section is the recipe of the shipped policy (agents/policies/ppo.json records the exact
+# The LadleCrane-v0 section is the recipe of the shipped policy (the metadata inside agents/policies/ppo.zip records the exact
 # train.py and export commands); docs/training.md explains every choice.  The policy is a residual on a
 # feed-forward move (agents.learning.residual_policy.FeedforwardResidual): the ZV-shaped trapezoid on the shortest ramps within
 # a_max ("zv_fast") is planned at episode start, and the network adds up to +-a_max to its command, at a price on
@@ -10,7 +10,7 @@
 # Training episodes are randomised (rope 3-12 m, payload mass, target, initial swing: crane_env.RANDOMIZED_KWARGS),
 # a quarter of them ending at the rail end like the nominal move (TargetMix), and run to a fixed 40 s horizon
 # without stopping on delivery, so the policy also learns to hold the payload still after arriving.
-# SettleShaping prices distance to the target and the payload's free swing (down to millimetres) and pays for
+# SettleReward prices distance to the target and the payload's free swing (down to millimetres) and pays for
 # being settled.  agents/hyperparams/ppo_direct.yml is the recipe of the policy that commands the acceleration
 # directly (agents/policies/ppo_direct.zip), kept for comparison.
 LadleCrane-v0: &ladlecrane
@@ -38,14 +38,14 @@ LadleCrane-v0: &ladlecrane
     episode_time_limit: 40.0
     final_error_weight: 0.0
   env_wrapper:
-    - agents.learning.policy.TargetMix:
+    - agents.learning.wrappers.TargetMix:
         p_rail_end: 0.25
     - agents.learning.residual_policy.FeedforwardResidual:
         feedforward: zv_fast
         residual_scale: 1.0
         residual_penalty: 5.0
   vec_env_wrapper:
-    - agents.learning.policy.SettleShaping:
+    - agents.learning.vec_wrappers.SettleReward:
         arrive_weight: 1.0
         swing_weight: 0.03
         distance_scale: 2.0

@@ -9,7 +9,7 @@
 # docs/training.md explains every choice.  Training episodes are randomised (rope 3-12 m, payload mass, target,
 # initial swing: crane_env.RANDOMIZED_KWARGS), a quarter of them ending at the rail end like the nominal move
 # (TargetMix), and run to a fixed 40 s horizon without stopping on delivery, so the policy also learns to hold the
-# payload still after arriving.  FineFeatures adds observation features that resolve centimetres; SettleShaping
+# payload still after arriving.  FineFeatures adds observation features that resolve centimetres; SettleReward
 # prices distance to the target and the payload's free swing (down to millimetres) and pays for being settled.
 LadleCrane-v0: &ladlecrane
   n_envs: 16
@@ -36,15 +36,15 @@ LadleCrane-v0: &ladlecrane
     episode_time_limit: 40.0
     final_error_weight: 0.0
   env_wrapper:
-    - agents.learning.policy.TargetMix:
+    - agents.learning.wrappers.TargetMix:
         p_rail_end: 0.25
   vec_env_wrapper:
-    - agents.learning.policy.FineFeatures:
+    - agents.learning.vec_wrappers.FineFeatures:
         position_scale: 0.25
         speed_scale: 0.1
         offset_scale: 0.02
         offset_rate_scale: 0.02
-    - agents.learning.policy.SettleShaping:
+    - agents.learning.vec_wrappers.SettleReward:
         arrive_weight: 1.0
         swing_weight: 0.1
         distance_scale: 2.0

@@ -28,15 +28,15 @@ LadleCrane-v0: &ladlecrane
     episode_time_limit: 40.0
     final_error_weight: 0.0
   env_wrapper:
-    - agents.learning.policy.TargetMix:
+    - agents.learning.wrappers.TargetMix:
         p_rail_end: 0.25
   vec_env_wrapper:
-    - agents.learning.policy.FineFeatures:
+    - agents.learning.vec_wrappers.FineFeatures:
         position_scale: 0.25
         speed_scale: 0.1
         offset_scale: 0.02
         offset_rate_scale: 0.02
-    - agents.learning.policy.SettleShaping:
+    - agents.learning.vec_wrappers.SettleReward:
         arrive_weight: 1.0
         swing_weight: 0.1
         distance_scale: 2.0

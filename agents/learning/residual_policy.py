@@ -7,8 +7,8 @@ start from the observed distance and rope length; at every control step the acti
     a = clip(u_ff + residual_scale * u_rl, -1, 1)          (fractions of a_max)
 
 with u_ff the plan's acceleration command for this step and u_rl in [-1, 1] the network's output.  The
-network sees the 9 raw observations, the 4 :func:`agents.learning.policy.fine_features`, and 4 features of the plan
-(:func:`plan_features`): the feed-forward command u_ff it is about to be added to, the trolley's position and
+network sees the 9 raw observations, the 4 :func:`agents.learning.features.fine_features`, and 4 features of the
+plan (:func:`agents.learning.features.plan_features`): the feed-forward command u_ff it is about to be added to, the trolley's position and
 speed relative to the plan, and the time left in the plan.  Feedback (swing damping, initial swing, the last
 centimetres, holding still after arrival) is the network's job; the feed-forward gives it the time-optimal
 shape of the move, which PPO commanding the acceleration directly did not find in 3 M steps (docs/training.md).
@@ -17,6 +17,8 @@ shape of the move, which PPO commanding the acceleration directly did not find i
 file, rl-zoo3 too); :class:`ResidualPredictor` applies the same composition at evaluation time inside
 ``load_policy``'s predictor, so the policy still takes raw observations from ``gymnasium.make("LadleCrane-v0")``
 and returns the acceleration action.  Both use :func:`residual_inputs`, one implementation.
+:class:`EpisodeStarts` tells a predictor that is not told where episodes start (``predict(obs)`` without
+``state``) which observations begin a new one.
 """
 
 from __future__ import annotations
@@ -27,68 +29,44 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["FEEDFORWARDS", "FeedforwardResidual", "ResidualPredictor", "make_feedforward", "plan_features",
-           "residual_inputs"]
+from crane_env.envs.spec import OBS_SIZE, decode_observation
+from crane_env.physics.checks import number
+from crane_env.physics.params import CraneParams
+
+from ..control.controllers import baseline_controllers
+from .features import N_FINE_FEATURES, N_PLAN_FEATURES, fine_features, plan_features
+
+__all__ = ["FEEDFORWARDS", "N_INPUTS", "EpisodeStarts", "FeedforwardResidual", "ResidualPredictor", "compose",
+           "make_feedforward", "residual_inputs"]
 
 #: Feed-forward controllers a residual policy can be built on (names of :func:`agents.baseline_controllers`).
 FEEDFORWARDS = ("zv_fast", "zvd_fast", "zv", "zvd", "trapezoid_1.2")
 
 #: Width of the network's input: 9 raw observations, 4 fine features, 4 plan features.
-N_INPUTS = 17
-_PLAN_SCALES = {"position": 0.25, "speed": 0.1, "time": 10.0}
+N_INPUTS = OBS_SIZE + N_FINE_FEATURES + N_PLAN_FEATURES
 
 
 def make_feedforward(name: str, **limits):
     """The feed-forward controller called ``name`` (one of :data:`FEEDFORWARDS`) for the env limits
     ``limits`` (max_acceleration, max_speed, control_dt)."""
-    from ..control.controllers import baseline_controllers
-
     if name not in FEEDFORWARDS:
         raise ValueError(f"FeedforwardResidual.feedforward = {name!r} must be one of {list(FEEDFORWARDS)}")
     return baseline_controllers([name], **limits)[name]
 
 
-def plan_features(feedforward, obs: np.ndarray, state: np.ndarray, u_ff: np.ndarray) -> np.ndarray:
-    """(n, 4) plan features for observations ``obs`` (n, 9) and the feed-forward's state *before* it was
-    advanced for this step (rows [steps k, planned distance D, design rope]), with its command ``u_ff`` (n,):
-
-    | feature | quantity | scale |
-    |---|---|---|
-    | 0 | u_ff, the planned acceleration for this step / a_max | - |
-    | 1 | tanh((planned displacement at t_k - actual displacement D - e) / 0.25 m) | 0.25 m |
-    | 2 | tanh((planned speed at t_k - v) / (0.1 v_max)) | 0.1 v_max |
-    | 3 | time left in the plan, max(K dt - t_k, 0) / 10 s, K = ceil(T_plan / dt) | 10 s |
-    """
-    dt = feedforward.control_dt
-    vmax = feedforward.max_speed
-    out = np.empty((obs.shape[0], 4), dtype=np.float32)
-    for i in range(obs.shape[0]):
-        k, distance, rope = state[i]
-        pos, vel = feedforward.plan_table(float(distance), float(rope))
-        j = min(int(k), pos.size - 1)
-        e = 10.0 * float(obs[i, 0])
-        v = vmax * float(obs[i, 2])
-        out[i, 0] = u_ff[i]
-        out[i, 1] = math.tanh((pos[j] - (distance - e)) / _PLAN_SCALES["position"])
-        out[i, 2] = math.tanh((vel[j] - v) / (_PLAN_SCALES["speed"] * vmax))
-        out[i, 3] = max((pos.size - 3) * dt - k * dt, 0.0) / _PLAN_SCALES["time"]
-    return out
-
-
 def residual_inputs(feedforward, obs, state, starts):
     """One step of the composition for a batch: returns (u_ff (n,), network inputs (n, 17), new state).
 
-    ``state`` is the feed-forward's per-env state (None: all start), ``starts`` a bool array of episode starts.
+    ``state`` is the feed-forward's per-env state (None: all start), ``starts`` a bool array of episode starts
+    (None: none, as in SB3's ``predict``).
     """
-    from .policy import fine_features
-
-    o = np.asarray(obs, dtype=np.float64).reshape(-1, 9)
+    o = np.asarray(obs, dtype=np.float64).reshape(-1, OBS_SIZE)
     n = o.shape[0]
     if state is None:
         state = np.zeros((n, feedforward.state_size))
         starts = np.ones(n, dtype=bool)
     state = np.array(state, dtype=np.float64).reshape(n, feedforward.state_size)
-    starts = np.ones(n, dtype=bool) if starts is None else np.broadcast_to(np.asarray(starts, bool), (n,)).copy()
+    starts = np.zeros(n, dtype=bool) if starts is None else np.broadcast_to(np.asarray(starts, bool), (n,)).copy()
     # The controller plans on an episode start and then advances its step counter; read the state the command
     # belongs to (after the planning, before the advance) for the plan features.
     u_ff, new_state = feedforward.predict(o, state=state, episode_start=starts)
@@ -107,12 +85,8 @@ def compose(u_ff, u_rl, residual_scale: float) -> np.ndarray:
 
 
 def _check_scale(value) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and 0.0 < value <= 2.0):
-        raise ValueError(f"FeedforwardResidual.residual_scale = {value!r} must be in (0, 2] (fractions of a_max)")
-    return value
-
-
+    return number("FeedforwardResidual", "residual_scale", value, low=0.0, high=2.0, low_open=True,
+                  unit="(fractions of a_max)")
 class FeedforwardResidual(gym.Wrapper):
     """Training-time wrapper: the agent's action is a correction to a feed-forward plan (module docstring).
 
@@ -133,15 +107,11 @@ class FeedforwardResidual(gym.Wrapper):
     def __init__(self, env: gym.Env, feedforward: str = "zv_fast", residual_scale: float = 0.5,
                  residual_penalty: float = 0.0):
         super().__init__(env)
-        residual_penalty = float(residual_penalty)
-        if not (math.isfinite(residual_penalty) and residual_penalty >= 0):
-            raise ValueError(f"FeedforwardResidual.residual_penalty = {residual_penalty!r} must be a finite "
-                             "number >= 0")
-        self.residual_penalty = residual_penalty
+        self.residual_penalty = number("FeedforwardResidual", "residual_penalty", residual_penalty, low=0.0)
         self._penalty_sum = 0.0
         base = env.unwrapped
-        if env.observation_space.shape != (9,):
-            raise ValueError(f"FeedforwardResidual needs LadleCrane's 9 raw observations, got shape "
+        if env.observation_space.shape != (OBS_SIZE,):
+            raise ValueError(f"FeedforwardResidual needs LadleCrane's {OBS_SIZE} raw observations, got shape "
                              f"{env.observation_space.shape}")
         self.feedforward_name = str(feedforward)
         self.feedforward = make_feedforward(self.feedforward_name, max_acceleration=base.max_acceleration,
@@ -184,15 +154,22 @@ class FeedforwardResidual(gym.Wrapper):
 
 class ResidualPredictor:
     """Evaluation-time composition for a network trained under :class:`FeedforwardResidual`: raw observations
-    in, crane actions out; the feed-forward's plan travels in the SB3 ``state`` (one row per env)."""
+    in, crane actions out; the feed-forward's plan travels in the SB3 ``state`` (one row per env).
+    (``FeedforwardResidual``'s ``residual_penalty`` is a training-time price: it has no part here.)"""
 
-    def __init__(self, feedforward: str = "zv_fast", residual_scale: float = 0.5, residual_penalty: float = 0.0, *,
+    def __init__(self, feedforward: str = "zv_fast", residual_scale: float = 0.5, *,
                  max_acceleration=0.5, max_speed=1.2, control_dt=0.1):
-        self.residual_penalty = float(residual_penalty)  # a training-time price: recorded, not used here
         self.feedforward_name = str(feedforward)
         self.feedforward = make_feedforward(self.feedforward_name, max_acceleration=max_acceleration,
                                             max_speed=max_speed, control_dt=control_dt)
         self.residual_scale = _check_scale(residual_scale)
+
+    @classmethod
+    def for_wrapper(cls, wrapper_kwargs: dict, **limits) -> ResidualPredictor:
+        """The predictor of a network trained under ``FeedforwardResidual(**wrapper_kwargs)`` (its recorded
+        arguments; the training-time ``residual_penalty`` is left out) in an env with ``limits``."""
+        return cls(**{k: wrapper_kwargs[k] for k in ("feedforward", "residual_scale") if k in wrapper_kwargs},
+                   **limits)
 
     def inputs(self, obs, state, episode_start):
         """(u_ff (n,), network inputs (n, 17), new state)."""
@@ -200,3 +177,39 @@ class ResidualPredictor:
 
     def action(self, u_ff, u_rl):
         return compose(u_ff, u_rl, self.residual_scale)
+
+
+class EpisodeStarts:
+    """Which rows of a batch of observations begin a new episode, judged from the previous call's batch, for a
+    caller that does not say so (``predict(obs)`` without ``state`` and ``episode_start``).
+
+    A row starts a new episode when (compared with the same row of the previous call) its target error jumps by
+    more than the trolley can travel in one control step (v_max dt, plus 1 mm: a new target or a new start),
+    its trolley position jumps by more than that (read with the crane's ``beam_length``, with a factor 2 to
+    spare), or its rope length changes by more than 1 mm; every row starts on the first call, after
+    :meth:`reset`, and when the batch size changes.  A new episode that begins within a control step's travel
+    of where the last one ended, toward the same target, with the same rope, is not seen: call ``reset()`` (or
+    pass ``episode_start``) there.
+    """
+
+    TOLERANCE = 1e-3  # [m]: far above float32 rounding of the observation, far below one step's travel
+
+    def __init__(self, max_speed: float, control_dt: float, beam_length: float = CraneParams().beam_length):
+        self.max_speed = float(max_speed)
+        self.beam_length = float(beam_length)
+        self.travel = self.max_speed * float(control_dt) + self.TOLERANCE
+        self._prev = None
+
+    def reset(self) -> None:
+        self._prev = None
+
+    def __call__(self, obs) -> np.ndarray:
+        """Bool array (n,) for observations (n, 9); remembers them for the next call."""
+        d = decode_observation(obs, beam_length=self.beam_length, max_speed=self.max_speed)
+        prev, self._prev = self._prev, d
+        n = d["target_error"].shape[0]
+        if prev is None or prev["target_error"].shape[0] != n:
+            return np.ones(n, dtype=bool)
+        return ((np.abs(d["target_error"] - prev["target_error"]) > self.travel)
+                | (np.abs(d["trolley_position"] - prev["trolley_position"]) > 2.0 * self.travel)
+                | (np.abs(d["rope_length"] - prev["rope_length"]) > self.TOLERANCE))

@@ -133,11 +133,11 @@ class BatchedCraneVecEnv(VecEnv):
             return float(self.venv.episode_targets[i])
         if hasattr(self.venv, name):
             return getattr(self.venv, name)
-        return getattr(self.venv.prototype, name)
+        return getattr(self.venv.config, name)
 
     def has_attr(self, attr_name: str) -> bool:
         return (attr_name in _PER_ENV_ATTRS or hasattr(self.venv, attr_name)
-                or hasattr(self.venv.prototype, attr_name))
+                or hasattr(self.venv.config, attr_name))
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         if not self.has_attr(attr_name):

@@ -1,11 +1,25 @@
-"""Compiled drivers of the crane model: a prescribed-motion simulation loop, and the batched environment step
-that both ``LadleCraneEnv`` (batch of one) and ``LadleCraneVectorEnv`` (batch of B) call.
+"""The batched environment step that both ``LadleCraneEnv`` (batch of one) and ``LadleCraneVectorEnv`` (batch of
+B) call, and the reset of one row.
 
-Environment state of one crane, a float64 row of length ``state_size(N)``::
+Each crane b of a batch is a row of each of these arrays, whose fields are declared once, below, as a
+:class:`~crane_env.physics.layout.Layout` (the index constants follow from them):
 
-    [t, x_c, v_c, a_c, y (N+2), dy (N+2), ddy (N+2)]
+==========  =================  ===================================================================================
+array       layout             contents
+==========  =================  ===================================================================================
+pk          physics.params     the packed crane parameters of the episode (``CraneParams.packed()``)
+state       ``STATE``          time, trolley kinematics, then the generalised coordinates y, dy, ddy (N + 2 each)
+settings    ``SETTINGS``       fixed per env: limits, tolerances, step limit, observation offsets and scales
+episode     ``EPISODE``        the episode so far: target, start distance, previous error, step, delivered
+out         ``OUT``            the physical outputs, the reward and its named terms (the env's info)
+obs         spec.OBSERVATION   the observation, float32
+flags       ``FLAGS``          terminated, truncated, physics status (int64)
+work        --                 Newton work space (``physics.equations.work_size``)
+backup      ``STATE``          the state before the step (restored on a physics failure)
+==========  =================  ===================================================================================
 
-Task row (``T_*`` indices), control row (``C_*``) and outputs are documented next to their constants.
+``ctrl`` (``CONTROL``: substeps, Newmark settings, Newton tolerance) and ``weights`` (``rewards.WEIGHT_NAMES``)
+are shared by the batch.
 """
 
 from __future__ import annotations
@@ -16,63 +30,121 @@ import numpy as np
 from numba import prange
 
 from ..physics._jit import cached_njit
-
 from ..physics.equations import (
-    mode_values,
     STATUS_NON_FINITE,
     STATUS_NOT_CONVERGED,
+    STATUS_OK,
     initial_acceleration,
+    mode_values,
     newmark_substep,
     static_state,
     work_size,
 )
-from ..physics.params import P_CABIN, P_G, P_HEADER, P_NMODES, P_PAYLOAD, P_ROPE, P_TROLLEY
-from .spec import OBS_BOUND, OBS_NAMES, OBS_SIZE  # noqa: F401 - the kernel's observation
+from ..physics.layout import Layout
+from ..physics.params import P_CABIN, P_G, P_HEADER, P_LB, P_NMODES, P_PAYLOAD, P_ROPE, P_TROLLEY
 from .rewards import N_TERMS, REWARD_TERMS, reward_terms
+from .spec import OBS_BOUND, OBS_INDEX, OBS_SIZE, is_settled
 
-# ---- state layout ----------------------------------------------------------------------------------------------
-S_T, S_X, S_V, S_A = 0, 1, 2, 3
-S_Y = 4
+# ---- layouts ----------------------------------------------------------------------------------------------------
+STATE = Layout("time", "trolley_position", "trolley_velocity", "trolley_acceleration", arrays=("y", "dy", "ddy"))
+S_T = STATE.index("time")
+S_X = STATE.index("trolley_position")
+S_V = STATE.index("trolley_velocity")
+S_A = STATE.index("trolley_acceleration")
+S_Y = STATE.array_offset("y", 0)  # y, dy, ddy follow, each n_modes + 2 long
 
 
 def state_size(n_modes: int) -> int:
-    return 4 + 3 * (n_modes + 2)
+    return STATE.row_size(n_modes + 2)
 
 
-# ---- task row ---------------------------------------------------------------------------------------------------
-(T_TARGET, T_DISTANCE, T_PREV_ERROR, T_AMAX, T_VMAX, T_RAIL_LO, T_RAIL_HI, T_STEP, T_MAX_STEPS,
- T_TERMINATE_ON_DELIVERY, T_DELIVERED, T_POS_TOL, T_VEL_TOL) = range(13)
-TASK_SIZE = 13
+SETTINGS = Layout("max_acceleration", "max_speed", "rail_low", "rail_high", "position_tolerance",
+                  "velocity_tolerance", "max_steps", "terminate_on_delivery", ("obs_offset", OBS_SIZE),
+                  ("obs_scale", OBS_SIZE))
+SET_AMAX = SETTINGS.index("max_acceleration")
+SET_VMAX = SETTINGS.index("max_speed")
+SET_RAIL_LO = SETTINGS.index("rail_low")
+SET_RAIL_HI = SETTINGS.index("rail_high")
+SET_POS_TOL = SETTINGS.index("position_tolerance")
+SET_VEL_TOL = SETTINGS.index("velocity_tolerance")
+SET_MAX_STEPS = SETTINGS.index("max_steps")
+SET_TERMINATE = SETTINGS.index("terminate_on_delivery")
+SET_OBS_OFFSET = SETTINGS.index("obs_offset")
+SET_OBS_SCALE = SETTINGS.index("obs_scale")
 
-# ---- control row ------------------------------------------------------------------------------------------------
-C_NSUB, C_DT, C_BETA, C_GAMMA, C_TOL, C_MAXITER = range(6)
-CTRL_SIZE = 6
+EPISODE = Layout("target", "distance", "previous_error", "step", "delivered")
+EP_TARGET = EPISODE.index("target")
+EP_DISTANCE = EPISODE.index("distance")
+EP_PREV_ERROR = EPISODE.index("previous_error")
+EP_STEP = EPISODE.index("step")
+EP_DELIVERED = EPISODE.index("delivered")
 
-# ---- physical outputs -------------------------------------------------------------------------------------------
+CONTROL = Layout("substeps", "dt", "newmark_beta", "newmark_gamma", "newton_tol", "newton_max_iter")
+C_NSUB = CONTROL.index("substeps")
+C_DT = CONTROL.index("dt")
+C_BETA = CONTROL.index("newmark_beta")
+C_GAMMA = CONTROL.index("newmark_gamma")
+C_TOL = CONTROL.index("newton_tol")
+C_MAXITER = CONTROL.index("newton_max_iter")
+
+#: The physical outputs, in SI units (the env's info keys).
 PHYS_NAMES = ("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "swing_angle",
               "swing_rate", "midspan_deflection", "midspan_velocity", "cabin_acceleration",
               "quasi_static_deflection", "payload_position", "newton_iterations")
-(O_T, O_X, O_V, O_A, O_TH, O_THD, O_W, O_WD, O_CAB, O_WSTAT, O_XP, O_ITERS) = range(12)
-PHYS_SIZE = len(PHYS_NAMES)
-O_REWARD = PHYS_SIZE          # out row: [physical outputs..., reward, reward terms...]
-O_TERMS = PHYS_SIZE + 1
-OUT_SIZE = O_TERMS + N_TERMS
-OUT_NAMES = PHYS_NAMES + ("reward",) + tuple("reward_" + t for t in REWARD_TERMS)
-F_TERMINATED, F_TRUNCATED, F_STATUS = range(3)  # flags row (int64)
-FLAGS_SIZE = 3
+OUT = Layout(*PHYS_NAMES, "reward", *("reward_" + t for t in REWARD_TERMS))
+OUT_NAMES = OUT.names
+O_T = OUT.index("time")
+O_X = OUT.index("trolley_position")
+O_V = OUT.index("trolley_velocity")
+O_A = OUT.index("trolley_acceleration")
+O_TH = OUT.index("swing_angle")
+O_THD = OUT.index("swing_rate")
+O_W = OUT.index("midspan_deflection")
+O_WD = OUT.index("midspan_velocity")
+O_CAB = OUT.index("cabin_acceleration")
+O_WSTAT = OUT.index("quasi_static_deflection")
+O_XP = OUT.index("payload_position")
+O_ITERS = OUT.index("newton_iterations")
+O_REWARD = OUT.index("reward")
+O_TERMS = OUT.index("reward_" + REWARD_TERMS[0])
 
-# ---- observation: crane_env.envs.spec ------------------------------------------------------------------
+FLAGS = Layout("terminated", "truncated", "status")
+F_TERMINATED = FLAGS.index("terminated")
+F_TRUNCATED = FLAGS.index("truncated")
+F_STATUS = FLAGS.index("status")
 
-# ---- status codes -----------------------------------------------------------------------------------------------
-STATUS_OK = 0
+# The observation entries the kernel encodes (crane_env.envs.spec.OBSERVATION).
+OB_TARGET_ERROR = OBS_INDEX["target_error"]
+OB_X = OBS_INDEX["trolley_position"]
+OB_V = OBS_INDEX["trolley_velocity"]
+OB_TH = OBS_INDEX["swing_angle"]
+OB_THD = OBS_INDEX["swing_rate"]
+OB_W = OBS_INDEX["midspan_deflection"]
+OB_WD = OBS_INDEX["midspan_velocity"]
+OB_CAB = OBS_INDEX["cabin_acceleration"]
+OB_ROPE = OBS_INDEX["rope_length"]
+
 FAILURE_NAMES = {STATUS_NOT_CONVERGED: "newton_not_converged", STATUS_NON_FINITE: "non_finite_state"}
 
 
+def failure_name(status: int) -> str:
+    """The name of a physics failure status (``info["physics_failure"]``)."""
+    return FAILURE_NAMES.get(status, f"status {status}")
+
+
+# ---- pieces of one step -----------------------------------------------------------------------------------------
 @cached_njit(inline="always")
-def _midspan(pk, n, y, offset):
+def _coordinates(s, m):
+    """The views y, dy, ddy (each m = n_modes + 2 long) of a state row."""
+    return s[S_Y:S_Y + m], s[S_Y + m:S_Y + 2 * m], s[S_Y + 2 * m:S_Y + 3 * m]
+
+
+@cached_njit(inline="always")
+def _midspan(n, y):
+    """sum_i sin(i pi / 2) y_i: the midspan value of the beam field with modal coordinates y[0:n]."""
     w = 0.0
     for i in range(0, n, 2):
-        w += (1.0 if (i % 4) == 0 else -1.0) * y[offset + i]
+        w += (1.0 if (i % 4) == 0 else -1.0) * y[i]
     return w
 
 
@@ -86,14 +158,15 @@ def _cabin_acceleration(p, n, ddy):
 
 
 @cached_njit(inline="always")
-def _quasi_static_from_phi(pk, n, phi):
-    mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
-    md = pk[P_CABIN]
-    g = pk[P_G]
+def _quasi_static_from_phi(p, n, phi):
+    """Static midspan deflection under the loads with the trolley where the mode values ``phi`` were taken."""
+    mt = p[P_TROLLEY] + p[P_PAYLOAD]
+    md = p[P_CABIN]
+    g = p[P_G]
     w = 0.0
     for i in range(0, n, 2):
-        load = mt * g * phi[i] + md * g * pk[P_HEADER + 2 * n + i]
-        w += (1.0 if (i % 4) == 0 else -1.0) * load / pk[P_HEADER + i]
+        load = mt * g * phi[i] + md * g * p[P_HEADER + 2 * n + i]
+        w += (1.0 if (i % 4) == 0 else -1.0) * load / p[P_HEADER + i]
     return w
 
 
@@ -118,193 +191,199 @@ def _rail_end_limit(a, x, v, dt, a_max, edge):
 
 
 @cached_njit(inline="always")
-def _trolley_acceleration(cmd, x, v, dt, a_max, v_max, lo, hi):
+def _limits(cmd, x, v, dt, st):
     """The acceleration the trolley actually takes over one substep: the command, cut by the speed limit and
     then by the rail-end brake, which looks one substep ahead (see LadleCraneEnv's docstring)."""
+    v_max = st[SET_VMAX]
     a = cmd
     v_new = v + a * dt
     if v_new > v_max:
         a = (v_max - v) / dt
     elif v_new < -v_max:
         a = (-v_max - v) / dt
-    a = _rail_end_limit(a, x, v, dt, a_max, hi)
-    a = -_rail_end_limit(-a, -x, -v, dt, a_max, -lo)
+    a = _rail_end_limit(a, x, v, dt, st[SET_AMAX], st[SET_RAIL_HI])
+    a = -_rail_end_limit(-a, -x, -v, dt, st[SET_AMAX], -st[SET_RAIL_LO])
     return a
 
 
-@cached_njit
-def _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
-    n = int(pk[b, P_NMODES])
-    m = n + 2
-    s = state[b]
-    tk = task[b]
-    n_sub = int(ctrl[C_NSUB])
+@cached_njit(inline="always")
+def _substeps(p, n, s, cmd, st, ctrl, wk):
+    """Advance the state row ``s`` by the control step's Newmark substeps under the (limited) command.
+
+    Returns (status, most Newton iterations of a substep, and over the substeps done: integral of theta^2 dt,
+    of (dynamic midspan deflection / 1 mm)^2 dt, of cabin acceleration^2 dt).  On a failure the state is garbage
+    (the caller restores it)."""
+    y, dy, ddy = _coordinates(s, n + 2)
     dt = ctrl[C_DT]
     beta = ctrl[C_BETA]
     gamma = ctrl[C_GAMMA]
     tol = ctrl[C_TOL]
     max_iter = int(ctrl[C_MAXITER])
-    p = pk[b]
-    wk = work[b]
-    lp = p[P_ROPE]
-    for i in range(s.shape[0]):
-        backup[b, i] = s[i]
-    y = s[S_Y:S_Y + m]
-    dy = s[S_Y + m:S_Y + 2 * m]
-    ddy = s[S_Y + 2 * m:S_Y + 3 * m]
     swing_int = 0.0
     defl_int = 0.0
     cabin_int = 0.0
     iters_max = 0
-    st = STATUS_OK
-    for _ in range(n_sub):
+    for _ in range(int(ctrl[C_NSUB])):
         x = s[S_X]
         v = s[S_V]
-        a = _trolley_acceleration(cmd[b], x, v, dt, tk[T_AMAX], tk[T_VMAX], tk[T_RAIL_LO], tk[T_RAIL_HI])
+        a = _limits(cmd, x, v, dt, st)
         if a != s[S_A]:
             initial_acceleration(p, x, v, a, y, dy, ddy, wk)
         x_new = x + v * dt + 0.5 * a * dt * dt
         v_new = v + a * dt
-        x_new = min(x_new, tk[T_RAIL_HI])
-        x_new = max(x_new, tk[T_RAIL_LO])
+        x_new = max(min(x_new, st[SET_RAIL_HI]), st[SET_RAIL_LO])
         it = newmark_substep(p, x_new, v_new, a, y, dy, ddy, dt, beta, gamma, tol, max_iter, wk)
         if it < 0:
-            st = it
-            break
+            return it, iters_max, swing_int, defl_int, cabin_int
         iters_max = max(iters_max, it)
         s[S_T] += dt
         s[S_X] = x_new
         s[S_V] = v_new
         s[S_A] = a
         th = y[n]
-        wdyn = _midspan(p, n, y, 0) - _quasi_static_from_phi(p, n, wk[0:n])
+        wdyn = _midspan(n, y) - _quasi_static_from_phi(p, n, wk[0:n])
         cab = _cabin_acceleration(p, n, ddy)
         swing_int += th * th * dt
         defl_int += (wdyn * 1e3) * (wdyn * 1e3) * dt
         cabin_int += cab * cab * dt
-
-    failed = st != STATUS_OK
-    if failed:
-        for i in range(s.shape[0]):
-            s[i] = backup[b, i]
-    flags[b, F_STATUS] = st
-
-    x = s[S_X]
-    v = s[S_V]
-    th = y[n]
-    thd = dy[n]
-    target = tk[T_TARGET]
-    xp = x + lp * math.sin(th)
-    err = target - x
-    abs_err = abs(err)
-    progress = (tk[T_PREV_ERROR] - abs_err) / tk[T_DISTANCE]
-    tk[T_PREV_ERROR] = abs_err
-    tk[T_STEP] += 1.0
-    settled = (abs_err <= tk[T_POS_TOL] and abs(v) <= tk[T_VEL_TOL] and abs(lp * math.sin(th)) <= tk[T_POS_TOL]
-               and abs(lp * thd * math.cos(th)) <= tk[T_VEL_TOL])
-    delivered_now = settled and tk[T_DELIVERED] < 0.5
-    if delivered_now:
-        tk[T_DELIVERED] = 1.0
-    term = failed or (settled and tk[T_TERMINATE_ON_DELIVERY] > 0.5)
-    trunc = (not term) and tk[T_STEP] >= tk[T_MAX_STEPS]
-    flags[b, F_TERMINATED] = 1 if term else 0
-    flags[b, F_TRUNCATED] = 1 if trunc else 0
-    ob = out[b]
-    ob[O_REWARD] = reward_terms(weights, progress, dt * n_sub, swing_int, defl_int, cabin_int, abs(xp - target),
-                                term or trunc, delivered_now, failed, ob[O_TERMS:O_TERMS + N_TERMS])
-
-    # physical outputs
-    wmid = _midspan(p, n, y, 0)
-    wmid_dot = _midspan(p, n, dy, 0)
-    cab = _cabin_acceleration(p, n, ddy)
-    lb = p[8]
-    ph = out[b]
-    ph[O_T] = s[S_T]
-    ph[O_X] = x
-    ph[O_V] = v
-    ph[O_A] = s[S_A]
-    ph[O_TH] = th
-    ph[O_THD] = thd
-    ph[O_W] = wmid
-    ph[O_WD] = wmid_dot
-    ph[O_CAB] = cab
-    mode_values(x, lb, n, wk)  # phi at the (possibly restored) trolley position
-    ph[O_WSTAT] = _quasi_static_from_phi(p, n, wk[0:n])
-    ph[O_XP] = xp
-    ph[O_ITERS] = iters_max
-    _observe(p, s, tk, ph, obs[b])
+    return STATUS_OK, iters_max, swing_int, defl_int, cabin_int
 
 
 @cached_njit(inline="always")
-def _observe(p, s, tk, ph, out):
-    lb = p[8]
-    out[0] = (tk[T_TARGET] - ph[O_X]) / 10.0
-    out[1] = (ph[O_X] - 0.5 * lb) / (0.5 * lb)
-    out[2] = ph[O_V] / tk[T_VMAX]
-    out[3] = ph[O_TH] / 0.1
-    out[4] = ph[O_THD] / 0.1
-    out[5] = ph[O_W] / 0.05
-    out[6] = ph[O_WD] / 0.05
-    out[7] = ph[O_CAB] / 1.0
-    out[8] = p[P_ROPE] / 10.0
-    for k in range(out.shape[0]):
-        out[k] = min(OBS_BOUND, max(-OBS_BOUND, out[k]))
+def _outputs(p, n, s, iters, wk, ph):
+    """The physical outputs of the state row ``s`` into ``ph`` (leaves the reward entries alone)."""
+    y, dy, ddy = _coordinates(s, n + 2)
+    x = s[S_X]
+    ph[O_T] = s[S_T]
+    ph[O_X] = x
+    ph[O_V] = s[S_V]
+    ph[O_A] = s[S_A]
+    ph[O_TH] = y[n]
+    ph[O_THD] = dy[n]
+    ph[O_W] = _midspan(n, y)
+    ph[O_WD] = _midspan(n, dy)
+    ph[O_CAB] = _cabin_acceleration(p, n, ddy)
+    mode_values(x, p[P_LB], n, wk)  # phi at the trolley position
+    ph[O_WSTAT] = _quasi_static_from_phi(p, n, wk[0:n])
+    ph[O_XP] = x + p[P_ROPE] * math.sin(y[n])
+    ph[O_ITERS] = iters
+
+
+@cached_njit(inline="always")
+def _settled(st, ep, rope, ph):
+    return is_settled(ep[EP_TARGET] - ph[O_X], ph[O_V], rope, ph[O_TH], ph[O_THD], st[SET_POS_TOL],
+                      st[SET_VEL_TOL])
+
+
+@cached_njit(inline="always")
+def _episode_step(st, ep, rope, ph, failed, fl):
+    """Count the step, test delivery and the episode's end (into the flags row ``fl``); returns (progress
+    towards the target as a fraction of the start distance, delivered on this step)."""
+    abs_err = abs(ep[EP_TARGET] - ph[O_X])
+    progress = (ep[EP_PREV_ERROR] - abs_err) / ep[EP_DISTANCE]
+    ep[EP_PREV_ERROR] = abs_err
+    ep[EP_STEP] += 1.0
+    settled = _settled(st, ep, rope, ph)
+    delivered_now = settled and ep[EP_DELIVERED] < 0.5
+    if delivered_now:
+        ep[EP_DELIVERED] = 1.0
+    term = failed or (settled and st[SET_TERMINATE] > 0.5)
+    trunc = (not term) and ep[EP_STEP] >= st[SET_MAX_STEPS]
+    fl[F_TERMINATED] = 1 if term else 0
+    fl[F_TRUNCATED] = 1 if trunc else 0
+    return progress, delivered_now
+
+
+@cached_njit(inline="always")
+def _encode(st, k, quantity, obs):
+    obs[k] = min(OBS_BOUND, max(-OBS_BOUND, (quantity - st[SET_OBS_OFFSET + k]) / st[SET_OBS_SCALE + k]))
+
+
+@cached_njit(inline="always")
+def _observe(st, ep, rope, ph, obs):
+    """The observation (spec.OBSERVATION): (quantity - offset) / scale, clipped to +-OBS_BOUND."""
+    _encode(st, OB_TARGET_ERROR, ep[EP_TARGET] - ph[O_X], obs)
+    _encode(st, OB_X, ph[O_X], obs)
+    _encode(st, OB_V, ph[O_V], obs)
+    _encode(st, OB_TH, ph[O_TH], obs)
+    _encode(st, OB_THD, ph[O_THD], obs)
+    _encode(st, OB_W, ph[O_W], obs)
+    _encode(st, OB_WD, ph[O_WD], obs)
+    _encode(st, OB_CAB, ph[O_CAB], obs)
+    _encode(st, OB_ROPE, rope, obs)
+
+
+# ---- the step and the reset -------------------------------------------------------------------------------------
+@cached_njit
+def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup):
+    p = pk[b]
+    s = state[b]
+    st = settings[b]
+    ep = episode[b]
+    ph = out[b]
+    fl = flags[b]
+    wk = work[b]
+    bk = backup[b]
+    n = int(p[P_NMODES])
+    rope = p[P_ROPE]
+    for i in range(s.shape[0]):
+        bk[i] = s[i]
+    status, iters, swing_int, defl_int, cabin_int = _substeps(p, n, s, cmd[b], st, ctrl, wk)
+    failed = status != STATUS_OK
+    if failed:
+        for i in range(s.shape[0]):
+            s[i] = bk[i]
+    fl[F_STATUS] = status
+    _outputs(p, n, s, iters, wk, ph)
+    progress, delivered_now = _episode_step(st, ep, rope, ph, failed, fl)
+    ph[O_REWARD] = reward_terms(weights, progress, ctrl[C_DT] * int(ctrl[C_NSUB]), swing_int, defl_int, cabin_int,
+                                abs(ph[O_XP] - ep[EP_TARGET]), fl[F_TERMINATED] + fl[F_TRUNCATED] > 0,
+                                delivered_now, failed, ph[O_TERMS:O_TERMS + N_TERMS])
+    _observe(st, ep, rope, ph, obs[b])
 
 
 @cached_njit
-def env_step_serial(pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
+def env_step_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup):
     """Advance every crane of the batch by one control step (serial loop)."""
     for b in range(state.shape[0]):
-        _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup)
+        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup)
 
 
 @cached_njit(parallel=True)
-def env_step_parallel(pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup):
+def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup):
     """Advance every crane of the batch by one control step (threads over the batch)."""
     for b in prange(state.shape[0]):
-        _env_step_one(b, pk, state, cmd, task, ctrl, weights, obs, out, flags, work, backup)
+        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup)
 
 
 @cached_njit
-def env_reset_one(b, pk, state, task, out, obs, x0, swing_angle, work):
-    """Static equilibrium at x0 with the payload at ``swing_angle``; fills the outputs for the reset observation."""
-    n = int(pk[b, P_NMODES])
-    m = n + 2
-    s = state[b]
+def env_reset_one(b, pk, state, settings, episode, out, obs, flags, work, start, swing_angle):
+    """Row b at rest in static equilibrium at ``start`` with the payload at ``swing_angle``, a new episode
+    (towards the target already in its episode row), its outputs and its reset observation."""
     p = pk[b]
+    s = state[b]
+    ep = episode[b]
+    ph = out[b]
+    wk = work[b]
+    n = int(p[P_NMODES])
+    y, dy, ddy = _coordinates(s, n + 2)
     s[S_T] = 0.0
-    s[S_X] = x0
+    s[S_X] = start
     s[S_V] = 0.0
     s[S_A] = 0.0
-    y = s[S_Y:S_Y + m]
-    dy = s[S_Y + m:S_Y + 2 * m]
-    ddy = s[S_Y + 2 * m:S_Y + 3 * m]
-    static_state(p, x0, swing_angle, y, dy)
-    initial_acceleration(p, x0, 0.0, 0.0, y, dy, ddy, work[b])
-    tk = task[b]
-    tk[T_PREV_ERROR] = abs(tk[T_TARGET] - x0)
-    tk[T_STEP] = 0.0
-    tk[T_DELIVERED] = 0.0
-    lp = p[P_ROPE]
-    ph = out[b]
+    static_state(p, start, swing_angle, y, dy)
+    initial_acceleration(p, start, 0.0, 0.0, y, dy, ddy, wk)
+    ep[EP_PREV_ERROR] = abs(ep[EP_TARGET] - start)
+    ep[EP_STEP] = 0.0
+    ep[EP_DELIVERED] = 0.0
     for k in range(ph.shape[0]):
         ph[k] = 0.0
-    cab = _cabin_acceleration(p, n, ddy)
-    ph[O_T] = 0.0
-    ph[O_X] = x0
-    ph[O_V] = 0.0
-    ph[O_A] = 0.0
-    ph[O_TH] = y[n]
-    ph[O_THD] = 0.0
-    ph[O_W] = _midspan(p, n, y, 0)
-    ph[O_WD] = 0.0
-    ph[O_CAB] = cab
-    ph[O_WSTAT] = ph[O_W]
-    ph[O_XP] = x0 + lp * math.sin(y[n])
-    ph[O_ITERS] = 0
-    _observe(p, s, tk, ph, obs[b])
+    _outputs(p, n, s, 0, wk, ph)
+    ph[O_WSTAT] = ph[O_W]  # at rest the deflection is the quasi-static one
+    for k in range(flags.shape[1]):
+        flags[b, k] = 0
+    _observe(settings[b], ep, p[P_ROPE], ph, obs[b])
 
 
 def work_array(batch: int, n_modes: int) -> np.ndarray:
     return np.zeros((batch, work_size(n_modes)))
-

@@ -1,5 +1,8 @@
 """Drawing of LadleCrane-v0 (pygame, imported lazily): beam with exaggerated deflection, trolley, rope, payload
-and cabin.  Nothing here computes physics; it reads the environment's state."""
+and cabin.  Nothing here computes physics; it draws the state an env passes.
+
+Only pygame's display (``human``) is initialised, never ``pygame.init()``: that would start the audio mixer too,
+which prints ALSA / XDG errors on machines without sound (e.g. under ``gymnasium.utils.env_checker.check_env``)."""
 
 from __future__ import annotations
 
@@ -29,7 +32,6 @@ class CraneRenderer:
     def _setup(self):
         pygame = self.pygame
         if self.render_mode == "human":
-            pygame.init()
             pygame.display.init()
             self.screen = pygame.display.set_mode((WIDTH, HEIGHT))
             pygame.display.set_caption("LadleCrane-v0")
@@ -37,12 +39,14 @@ class CraneRenderer:
             self.screen = pygame.Surface((WIDTH, HEIGHT))
         self.clock = pygame.time.Clock()
 
-    def draw(self, env):
+    def draw(self, params, state: dict, rail_limits: tuple[float, float], target: float):
+        """Draw one frame of the crane ``params`` in ``state`` (an env's ``physical_state()``) with its rails and
+        target [m]: an (HEIGHT, WIDTH, 3) uint8 array in ``rgb_array`` mode, None in ``human`` mode."""
         pygame = self.pygame
         if self.screen is None:
             self._setup()
-        p = env.episode_params
-        st = env.physical_state()
+        p = params
+        st = state
         lb = p.beam_length
         margin = 40.0
         scale = (WIDTH - 2 * margin) / lb  # px per metre along the span
@@ -66,12 +70,12 @@ class CraneRenderer:
             px, py = to_px(xsup, 0.0)
             pygame.draw.polygon(surf, (90, 90, 90), [(px, py + 3), (px - 10, py + 20), (px + 10, py + 20)])
         # rails
-        lo, hi = env.rail_limits
+        lo, hi = rail_limits
         for xr in (lo, hi):
             px, py = to_px(xr, 0.0)
             pygame.draw.line(surf, (200, 120, 0), (px, py - 25), (px, py - 8), 2)
         # target marker
-        tx, ty = to_px(env.episode_target, 0.0)
+        tx, ty = to_px(target, 0.0)
         pygame.draw.line(surf, (0, 160, 0), (tx, ty - 40), (tx, HEIGHT - 20), 1)
         # trolley
         xc = float(st["trolley_position"])
@@ -106,5 +110,4 @@ class CraneRenderer:
     def close(self):
         if self.screen is not None and self.render_mode == "human":
             self.pygame.display.quit()
-            self.pygame.quit()
         self.screen = None

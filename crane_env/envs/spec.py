@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from gymnasium import spaces
 
 from ..physics._jit import cached_njit
 from ..physics.params import CraneParams
@@ -20,8 +21,8 @@ from ..physics.params import CraneParams
 __all__ = [
     "DEFAULT_CONTROL_DT", "DEFAULT_MAX_ACCELERATION", "DEFAULT_MAX_SPEED", "DEFAULT_PHYSICS_DT",
     "DELIVERY_TOLERANCE", "NOMINAL_MOVE", "OBSERVATION", "OBS_BOUND", "OBS_INDEX", "OBS_NAMES", "OBS_SIZE",
-    "RANDOMIZED_KWARGS", "ObservationEntry", "decode_observation", "encode_observation", "is_settled",
-    "observation_scaling", "observation_table",
+    "RANDOMIZED_KWARGS", "ObservationEntry", "action_space", "decode_observation", "encode_observation", "is_settled",
+    "observation_scaling", "observation_space", "observation_table",
 ]
 
 
@@ -47,7 +48,7 @@ class ObservationEntry:
 #: The observation of LadleCrane-v0, in order.
 OBSERVATION = (
     ObservationEntry("target_error", "m", "target - trolley position", 10.0),
-    ObservationEntry("trolley_position", "m", "x_c, from midspan", "half_beam_length", "half_beam_length"),
+    ObservationEntry("trolley_position", "m", "x_c, along the beam", "half_beam_length", "half_beam_length"),
     ObservationEntry("trolley_velocity", "m/s", "v_c", "max_speed"),
     ObservationEntry("swing_angle", "rad", "theta (+: payload ahead of trolley)", 0.1),
     ObservationEntry("swing_rate", "rad/s", "d theta / dt", 0.1),
@@ -61,6 +62,18 @@ OBS_INDEX = {name: i for i, name in enumerate(OBS_NAMES)}
 OBS_SIZE = len(OBSERVATION)
 #: Observations are clipped to [-OBS_BOUND, OBS_BOUND] (far outside normal operation).
 OBS_BOUND = 100.0
+
+
+
+def observation_space() -> spaces.Box:
+    """The observation space of one crane: ``Box(-OBS_BOUND, OBS_BOUND, (OBS_SIZE,), float32)``."""
+    return spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(OBS_SIZE,), dtype=np.float32)
+
+
+def action_space() -> spaces.Box:
+    """The action space of one crane: ``Box(-1, 1, (1,), float32)``, the acceleration command / a_max."""
+    return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+
 
 # ---- the nominal move and the env's default limits --------------------------------------------------------------
 _TABLE1 = CraneParams()
@@ -112,9 +125,10 @@ def decode_observation(obs, *, beam_length: float = _TABLE1.beam_length,
     return {name: q[:, i] for i, name in enumerate(OBS_NAMES)}
 
 
-def observation_table() -> list[tuple[int, str, str, str, str]]:
-    """Rows (index, name, unit, scale, offset) as the env docstring's table states them."""
-    return [(i, e.name, e.unit, e.describe(e.scale), e.describe(e.offset)) for i, e in enumerate(OBSERVATION)]
+def observation_table() -> list[tuple[str, str, str, str, str, str]]:
+    """Rows (index, name, unit, definition, scale, offset), as text, as the env docstring's table states them."""
+    return [(str(i), e.name, e.unit, e.definition, e.describe(e.scale), e.describe(e.offset))
+            for i, e in enumerate(OBSERVATION)]
 
 
 # ---- the delivery test --------------------------------------------------------------------------------------------

@@ -4,23 +4,24 @@
 no second copy of the physics: a control step of all B cranes is ONE call of
 :func:`crane_env.envs.kernel.env_step_serial` (small B) or :func:`crane_env.envs.kernel.env_step_parallel` (threads over
 the batch, from ``parallel_threshold`` cranes on), the same compiled code ``LadleCraneEnv`` runs with a batch of
-one.  Resets reuse ``LadleCraneEnv.reset`` itself: one internal ``LadleCraneEnv`` (``self.prototype``) validates the
-arguments and resets one row at a time with that row's own random generator, and its kernel row is copied into
-the batch.  So for the same seeds and actions the vector env reproduces B single environments
+one.  The arguments are validated by the same :class:`~crane_env.envs.config.EnvConfig`, and each row is reset by
+the same plain functions as the single env (:func:`crane_env.envs.resets.draw_episode` with that row's own random
+generator, then :func:`~crane_env.envs.resets.reset_row`).  So for the same seeds and actions the vector env
+reproduces B single environments
 (``gymnasium.make_vec(..., vectorization_mode="sync")``) bit for bit: observations, rewards, terminations,
 truncations and infos, resets included (``tests/test_vector_env.py`` checks it step by step).
 
 Semantics (as Gymnasium's ``SyncVectorEnv`` over ``gymnasium.make`` envs):
 
 * seeding: ``reset(seed=s)`` seeds sub-env i with ``s + i`` (a list of B seeds or None entries also works); each
-  sub-env keeps its own ``np.random.Generator``, drawn in the order of ``LadleCraneEnv.reset`` (rope length,
-  payload mass, target, initial swing, each only when randomised), so later autoresets continue that stream.
+  sub-env keeps its own ``np.random.Generator``, drawn in the order of ``draw_episode`` (rope length, payload
+  mass, target, initial swing, each only when randomised), so later autoresets continue that stream.
 * autoreset: ``metadata["autoreset_mode"]`` is ``AutoresetMode.NEXT_STEP`` by default (the step after a
   terminated/truncated one resets that sub-env, ignores its action and returns its reset observation and reset
   info with reward 0 and terminated = truncated = False).  ``autoreset_mode=AutoresetMode.SAME_STEP`` resets in the
   same step and returns the last observation and info in ``infos["final_obs"]`` / ``infos["final_info"]``;
   ``DISABLED`` leaves resets to the caller (``reset(options={"reset_mask": mask})``).
-* time limits: each sub-env counts its own steps (kernel task row T_STEP); it is truncated by the env itself at
+* time limits: each sub-env counts its own steps (kernel episode row); it is truncated by the env itself at
   its ``episode_time_limit`` (``final_error`` paid on that step) and, as ``gymnasium.wrappers.TimeLimit`` does
   around the single env, after ``max_episode_steps`` steps (``make_vec`` passes the registered 900; truncated is
   then set even if the step also terminated, and no ``final_error`` is added, exactly as for
@@ -36,7 +37,12 @@ Semantics (as Gymnasium's ``SyncVectorEnv`` over ``gymnasium.make`` envs):
   frame.  ``"human"`` is not supported for the vector env.
 
 Extras beyond the Gymnasium API: ``reset(options=[...])`` with a list of B dicts gives per-env reset options;
-``physical_state(i)``; per-env ``episode_params`` (list of CraneParams), ``episode_targets`` (array).
+``physical_state(i)``; per-env ``episode_params`` (list of CraneParams), ``episode_targets`` (array); ``config``
+(the shared :class:`~crane_env.envs.config.EnvConfig`, whose fields are the single env's attributes).
+
+Threads: the threaded kernel runs on numba's ``workqueue`` threading layer by default (argument
+``threading_layer``; see :func:`select_threading_layer`).  The layer is chosen when a vector env first needs the
+threaded kernel (``num_envs >= parallel_threshold``), never on import.
 """
 
 from __future__ import annotations
@@ -52,52 +58,36 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .env import LadleCraneEnv
-from .kernel import (
-    F_STATUS,
-    F_TERMINATED,
-    F_TRUNCATED,
-    FAILURE_NAMES,
-    FLAGS_SIZE,
-    O_ITERS,
-    O_REWARD,
-    OBS_SIZE,
-    OUT_NAMES,
-    OUT_SIZE,
-    STATUS_OK,
-    T_DELIVERED,
-    T_STEP,
-    TASK_SIZE,
-    env_step_parallel,
-    env_step_serial,
-    state_size,
-    work_array,
-)
-from ..physics.params import packed_size
+from ..physics import checks
+from .batch import CraneBatch
+from .config import EnvConfig
+from .kernel import O_ITERS, O_REWARD, OUT_NAMES, env_step_parallel, env_step_serial
+from .resets import draw_episode, reset_row
+from .spec import action_space, observation_space
 
-__all__ = ["DEFAULT_PARALLEL_THRESHOLD", "INFO_KEYS", "LadleCraneVectorEnv"]
+__all__ = ["DEFAULT_PARALLEL_THRESHOLD", "INFO_KEYS", "LadleCraneVectorEnv", "select_threading_layer"]
 
-def _prefer_workqueue_threads() -> str:
-    """Choose numba's own ``workqueue`` threading layer for the threaded kernel, unless the user picked a layer
-    (``NUMBA_THREADING_LAYER``) or numba's threads already run.
 
-    Two reasons, both seen on the 2-core development machine, not to use numba's default pick, the OpenMP layer,
-    here: (1) it shares libgomp with torch, and its start-up can undo ``torch.set_num_threads(1)`` (torch then runs
-    PPO's small matrix products on 2 OpenMP threads, many times slower when the cores are busy;
-    ``tests/test_vector_env.py::test_threaded_kernel_leaves_torch_single_threaded``); (2) its spin-waiting barrier
-    degrades much more than workqueue when other processes share the cores.  The workqueue layer must not be
-    entered from several Python threads at once (SB3 and Gymnasium do not).  Returns the layer numba will use
-    ("default" when undecided)."""
+def select_threading_layer(layer: str | None = "workqueue") -> str:
+    """Ask numba to run its threaded code on ``layer`` (None: leave numba's own choice), unless the user already
+    chose one (``NUMBA_THREADING_LAYER`` or ``numba.config.THREADING_LAYER``) or numba's threads already run.
+    Returns the layer numba will use ("default" while undecided).
+
+    ``LadleCraneVectorEnv`` calls it when it first needs its threaded kernel, with its ``threading_layer``
+    argument (default ``"workqueue"``).  Two reasons, both seen on the 2-core development machine, not to use
+    numba's default pick, the OpenMP layer, there: (1) it shares libgomp with torch, and its start-up can undo
+    ``torch.set_num_threads(1)`` (torch then runs PPO's small matrix products on 2 OpenMP threads, many times slower
+    when the cores are busy; ``tests/test_vector_env.py::test_threaded_kernel_leaves_torch_single_threaded``);
+    (2) its spin-waiting barrier degrades much more than workqueue when other processes share the cores.  The
+    workqueue layer must not be entered from several Python threads at once (SB3 and Gymnasium do not)."""
     import numba
     from numba.np.ufunc import parallel
 
-    if not parallel._is_initialized and str(numba.config.THREADING_LAYER).lower() == "default" \
-            and "NUMBA_THREADING_LAYER" not in os.environ:
-        numba.config.THREADING_LAYER = "workqueue"
+    if layer is not None and not parallel._is_initialized \
+            and str(numba.config.THREADING_LAYER).lower() == "default" and "NUMBA_THREADING_LAYER" not in os.environ:
+        numba.config.THREADING_LAYER = layer
     return str(numba.config.THREADING_LAYER)
 
-
-_prefer_workqueue_threads()
 
 #: Below this many cranes the step always runs ``env_step_serial``; from it on it may run ``env_step_parallel``
 #: (numba threads over the batch, workqueue layer).  Measured on the shared 2-core development machine
@@ -167,7 +157,7 @@ class _KernelChooser:
             self.mean[k] = dt if m is None else 0.8 * m + 0.2 * dt
 
 
-# Info layout: the kernel's output columns as LadleCraneEnv._info names them (minus "reward"), then the rest.
+# Info layout: the kernel's output columns as LadleCraneEnv infos name them (minus "reward"), then the rest.
 _OUT_INFO = [(name, k) for k, name in enumerate(OUT_NAMES) if name != "reward"]
 _EXTRA_KEYS = ("delivered", "is_success", "target", "rope_length", "payload_mass")
 INFO_KEYS = tuple(name for name, _ in _OUT_INFO) + _EXTRA_KEYS  # physics_failure only on failure
@@ -201,9 +191,13 @@ class LadleCraneVectorEnv(VectorEnv):
             the two is faster at the moment.
         adaptive_kernel: True (default): time both kernels while running and use the faster (results are
             bit-identical either way; see ``_KernelChooser``); False: always the threaded kernel from the threshold.
+        threading_layer: numba threading layer for the threaded kernel, chosen when this env is built with
+            ``num_envs >= parallel_threshold`` (default ``"workqueue"``; None: numba's own choice; an earlier
+            choice, by the user or by numba's threads already running, is kept; see :func:`select_threading_layer`).
         render_mode: None or ``"rgb_array"`` (sub-env 0).
-        **env_kwargs: every keyword argument of :class:`LadleCraneEnv` (validated by it), shared by all sub-envs;
-            randomisation ranges are drawn per sub-env at each of its resets.
+        **env_kwargs: every keyword argument of :class:`~crane_env.envs.env.LadleCraneEnv` (validated as there,
+            by :class:`~crane_env.envs.config.EnvConfig`), shared by all sub-envs; randomisation ranges are drawn
+            per sub-env at each of its resets.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
@@ -216,73 +210,59 @@ class LadleCraneVectorEnv(VectorEnv):
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         parallel_threshold: int | None = None,
         adaptive_kernel: bool = True,
+        threading_layer: str | None = "workqueue",
         render_mode: str | None = None,
         **env_kwargs: Any,
     ):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"LadleCraneVectorEnv.num_envs = {num_envs!r} must be an integer >= 1")
+        owner = "LadleCraneVectorEnv"
+        self.num_envs = checks.integer(owner, "num_envs", num_envs, low=1)
         if max_episode_steps is not None:
-            if isinstance(max_episode_steps, bool) or int(max_episode_steps) != max_episode_steps \
-                    or max_episode_steps < 1:
-                raise ValueError(f"LadleCraneVectorEnv.max_episode_steps = {max_episode_steps!r} must be an "
-                                 "integer >= 1 or None")
-            max_episode_steps = int(max_episode_steps)
+            max_episode_steps = checks.integer(owner, "max_episode_steps", max_episode_steps, low=1)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"LadleCraneVectorEnv.render_mode = {render_mode!r} must be one of "
                              f"{self.metadata['render_modes']} or None (the vector env renders sub-env 0)")
         if parallel_threshold is None:
             parallel_threshold = DEFAULT_PARALLEL_THRESHOLD
-        if isinstance(parallel_threshold, bool) or int(parallel_threshold) != parallel_threshold \
-                or parallel_threshold < 1:
-            raise ValueError(f"LadleCraneVectorEnv.parallel_threshold = {parallel_threshold!r} must be an "
-                             "integer >= 1")
+        self.parallel_threshold = checks.integer(owner, "parallel_threshold", parallel_threshold, low=1)
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
 
-        #: The single environment whose (validated) arguments all sub-envs share; it also performs every reset.
-        self.prototype = LadleCraneEnv(render_mode=render_mode, **env_kwargs)
-        proto = self.prototype
+        #: The validated arguments all sub-envs share (the single env's attributes).
+        self.config = EnvConfig(**env_kwargs)
         self.env_kwargs = dict(env_kwargs)
-        self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
         self.render_mode = render_mode
-        self.parallel_threshold = int(parallel_threshold)
-        self.params = proto.params
-        self.control_dt = proto.control_dt
-        self.physics_dt = proto.physics_dt
-        self.dt = proto.dt
-        self.max_acceleration = proto.max_acceleration
-        self.max_speed = proto.max_speed
-        self.rail_limits = proto.rail_limits
-        self.episode_time_limit = proto.episode_time_limit
-        self.reward_weights = dict(proto.reward_weights)
+        config = self.config
+        self.params = config.params
+        self.control_dt = config.control_dt
+        self.physics_dt = config.physics_dt
+        self.dt = config.control_dt
+        self.max_acceleration = config.max_acceleration
+        self.max_speed = config.max_speed
+        self.rail_limits = config.rail_limits
+        self.episode_time_limit = config.episode_time_limit
+        self.reward_weights = config.reward_weights
 
-        self.single_action_space = proto.action_space
-        self.single_observation_space = proto.observation_space
+        self.single_action_space = action_space()
+        self.single_observation_space = observation_space()
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
         b = self.num_envs
-        n = proto.params.n_modes
-        self._n_modes = n
-        self._pk = np.zeros((b, packed_size(n)))
-        self._state = np.zeros((b, state_size(n)))
-        self._backup = np.zeros_like(self._state)
-        self._task = np.zeros((b, TASK_SIZE))
-        self._ctrl, self._weights = proto.kernel_settings()
-        self._cmd = np.zeros(b)
-        self._obs = np.zeros((b, OBS_SIZE), dtype=np.float32)
-        self._out = np.zeros((b, OUT_SIZE))
-        self._flags = np.zeros((b, FLAGS_SIZE), dtype=np.int64)
-        self._work = work_array(b, n)
-        self._kernel = _KernelChooser(bool(adaptive_kernel)) if b >= self.parallel_threshold else env_step_serial
+        self._batch = CraneBatch(config, b)
+        if b >= self.parallel_threshold:
+            select_threading_layer(threading_layer)
+            self._kernel = _KernelChooser(bool(adaptive_kernel))
+        else:
+            self._kernel = env_step_serial
         self._target = np.zeros(b)
         self._rope = np.zeros(b)
         self._mass = np.zeros(b)
-        self.episode_params = [proto.params] * b
+        self.episode_params = [config.params] * b
         self._rngs: list[np.random.Generator | None] = [None] * b
         self._autoreset = np.zeros(b, dtype=np.bool_)
         self._needs_reset = True
+        self._renderer = None
 
     @property
     def kernel_in_use(self) -> str:
@@ -302,18 +282,13 @@ class LadleCraneVectorEnv(VectorEnv):
 
     def physical_state(self, index: int) -> dict[str, Any]:
         """``LadleCraneEnv.physical_state()`` of sub-env ``index``."""
-        self._load_row(self._index(index))
-        return self.prototype.physical_state()
+        return self._batch.physical_state(self._index(index))
 
     def _index(self, index) -> int:
         i = int(index)
         if not 0 <= i < self.num_envs:
             raise IndexError(f"LadleCraneVectorEnv: env index {index!r} out of range [0, {self.num_envs})")
         return i
-
-    def _load_row(self, i: int) -> None:
-        """Put row i into the prototype (for physical_state and render)."""
-        self.prototype.load_kernel_row(self._pk[i], self._state[i], self.episode_params[i], self._target[i])
 
     # ---- reset -----------------------------------------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | list | None = None):
@@ -348,33 +323,21 @@ class LadleCraneVectorEnv(VectorEnv):
         self._reset_rows(rows, [seeds[i] for i in rows], [per_env[i] for i in rows])
         self._autoreset[rows] = False
         self._needs_reset = False
-        return self._obs.copy(), self._infos(mask)
+        return self._batch.obs.copy(), self._infos(mask)
 
     def _reset_rows(self, rows, seeds, options) -> None:
-        """Reset the given rows with LadleCraneEnv.reset (each row's own generator) and copy its kernel row in."""
-        proto = self.prototype
+        """Reset the given rows as LadleCraneEnv.reset does, each with its own generator (seeded: a new one)."""
         for i, seed, opts in zip(rows, seeds, options):
             if seed is not None:
-                proto.reset(seed=int(seed), options=opts or None)
-                self._rngs[i] = proto.np_random
-            else:
-                if self._rngs[i] is None:
-                    self._rngs[i] = seeding.np_random()[0]
-                proto.np_random = self._rngs[i]
-                proto.reset(options=opts or None)
-            row = proto.kernel_row()
-            self._pk[i] = row["packed_params"]
-            self._state[i] = row["state"]
-            self._task[i] = row["task"]
-            self._out[i] = row["out"]
-            self._obs[i] = row["obs"]
-            self._work[i] = row["work"]
-            self._flags[i] = 0
-            ep = proto.episode_params
-            self.episode_params[i] = ep
-            self._target[i] = proto.episode_target
-            self._rope[i] = ep.rope_length
-            self._mass[i] = ep.payload_mass
+                self._rngs[i] = seeding.np_random(int(seed))[0]
+            elif self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random()[0]
+            episode = draw_episode(self.config, self._rngs[i], opts)
+            reset_row(self._batch, i, episode)
+            self.episode_params[i] = episode.params
+            self._target[i] = episode.target
+            self._rope[i] = episode.params.rope_length
+            self._mass[i] = episode.params.payload_mass
 
     # ---- step ------------------------------------------------------------------------------------------------
     def _check_actions(self, actions, ignore: np.ndarray | None) -> np.ndarray:
@@ -410,19 +373,19 @@ class LadleCraneVectorEnv(VectorEnv):
             raise RuntimeError(f"LadleCraneVectorEnv (autoreset DISABLED): sub-envs {idx} ended; reset them with "
                                "reset(options={'reset_mask': mask}) before stepping")
         a = self._check_actions(actions, resetting if any_resetting else None)
-        cmd = self._cmd
+        batch = self._batch
+        cmd = batch.cmd
         np.minimum(a, 1.0, out=cmd)
         np.maximum(cmd, -1.0, out=cmd)
         cmd *= self.max_acceleration
         if any_resetting:
             cmd[resetting] = 0.0  # stepped and then overwritten by the reset (cheaper than a masked kernel)
-        self._kernel(self._pk, self._state, cmd, self._task, self._ctrl, self._weights, self._obs, self._out,
-                     self._flags, self._work, self._backup)
-        rewards = self._out[:, O_REWARD].copy()
-        terminated = self._flags[:, F_TERMINATED].astype(np.bool_)
-        truncated = self._flags[:, F_TRUNCATED].astype(np.bool_)
+        batch.step(self._kernel)
+        rewards = batch.out[:, O_REWARD].copy()
+        terminated = batch.terminated
+        truncated = batch.truncated
         if self.max_episode_steps is not None:
-            truncated |= self._task[:, T_STEP] >= self.max_episode_steps
+            truncated |= batch.steps >= self.max_episode_steps
         infos_extra: dict[str, Any] = {}
         if any_resetting:
             rows = np.flatnonzero(resetting)
@@ -435,7 +398,7 @@ class LadleCraneVectorEnv(VectorEnv):
             rows = np.flatnonzero(done)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in rows:
-                final_obs[i] = self._obs[i].copy()
+                final_obs[i] = batch.obs[i].copy()
             infos_extra = {"final_obs": final_obs, "_final_obs": done.copy(),
                            "final_info": self._infos(done), "_final_info": done.copy()}
             self._reset_rows(rows, [None] * rows.size, [None] * rows.size)
@@ -444,15 +407,16 @@ class LadleCraneVectorEnv(VectorEnv):
             self._autoreset = done
         infos = self._infos()
         infos.update(infos_extra)
-        return self._obs.copy(), rewards, terminated, truncated, infos
+        return batch.obs.copy(), rewards, terminated, truncated, infos
 
     # ---- infos -----------------------------------------------------------------------------------------------
     def _infos(self, mask: np.ndarray | None = None) -> dict[str, Any]:
         """The infos of the current rows as SyncVectorEnv assembles them (masked entries as given, others 0)."""
         b = self.num_envs
-        rows = list(self._out.T.copy())  # (OUT_SIZE, B) C-contiguous copy: the info arrays are its row views
+        batch = self._batch
+        rows = list(batch.out.T.copy())  # (OUT_SIZE, B) C-contiguous copy: the info arrays are its row views
         rows[O_ITERS] = rows[O_ITERS].astype(np.int64)
-        delivered = self._task[:, T_DELIVERED] > 0.5
+        delivered = batch.delivered
         values = [rows[k] for k in _INFO_COLS]
         values += (delivered, delivered.copy(), self._target.copy(), self._rope.copy(), self._mass.copy())
         if mask is None:
@@ -465,15 +429,13 @@ class LadleCraneVectorEnv(VectorEnv):
                 arr[off] = 0
         infos: dict[str, Any] = dict(zip(INFO_KEYS, values))
         infos.update(zip(_MASK_KEYS, list(masks)))
-        status = self._flags[:, F_STATUS]
-        failed = status != STATUS_OK
+        failed = batch.failed
         if mask is not None:
             failed &= mask
         if failed.any():
             names = np.full(b, None, dtype=object)
             for i in np.flatnonzero(failed):
-                st = int(status[i])
-                names[i] = FAILURE_NAMES.get(st, f"status {st}")
+                names[i] = batch.failure(i)
             infos["physics_failure"] = names
             infos["_physics_failure"] = failed
         return infos
@@ -487,9 +449,14 @@ class LadleCraneVectorEnv(VectorEnv):
             return None
         if self._needs_reset:
             raise RuntimeError("LadleCraneVectorEnv: call reset() before render()")
-        self._load_row(0)
-        return (self.prototype.render(),)
+        from .render import CraneRenderer
+
+        if self._renderer is None:
+            self._renderer = CraneRenderer(self.render_mode, fps=self.metadata["render_fps"])
+        return (self._renderer.draw(self.episode_params[0], self.physical_state(0), self.rail_limits,
+                                    float(self._target[0])),)
 
     def close_extras(self, **kwargs: Any) -> None:
-        self.prototype.close()
-
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-__all__ = ["integer", "number", "pair", "positive"]
+__all__ = ["integer", "number", "pair", "positive", "time_step"]
 
 _NUMBER_TYPES = (int, float, np.integer, np.floating)
 
@@ -65,3 +65,19 @@ def pair(owner: str, name: str, value, *, low: float, high: float, unit: str = "
         raise ValueError(f"{owner}.{name} = {value!r} must satisfy {low:g} <= low <= high <= {high:g} {unit}"
                          .rstrip())
     return lo, hi
+
+
+def time_step(owner: str, name: str, value, periods: dict[str, float], steps_per_period: int) -> float:
+    """A time step > 0 [s] that resolves every period in ``periods`` ({what: period [s]}) with at least
+    ``steps_per_period`` steps.  The message names each period it does not resolve and the largest allowed step."""
+    dt = positive(owner, name, value, unit="s")
+    largest = min(periods.values()) / steps_per_period
+    unresolved = [f"the {what} = {period:.4g} s" for what, period in periods.items()
+                  if dt > period / steps_per_period]
+    if unresolved:
+        raise ValueError(
+            f"{owner}.{name} = {value!r} is outside the allowed range {_allowed(0.0, largest, True, False, 's')}: "
+            f"it does not resolve {' and '.join(unresolved)} (at least {steps_per_period} steps per period are "
+            f"needed; the Newmark average-acceleration rule is unconditionally stable, so a larger step gives wrong "
+            f"periods and amplitudes without failing)")
+    return dt

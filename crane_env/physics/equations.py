@@ -33,8 +33,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._jit import cached_njit
 
+from ._jit import cached_njit
 from .newmark import newmark_correct, newmark_predict
 from .params import (
     P_CABIN,
@@ -50,17 +50,16 @@ from .params import (
     P_ROPE,
     P_TROLLEY,
     CraneParams,
+    static_modal_coordinate,
 )
 
 __all__ = [
-    "WORK_PER_MODE",
     "energy",
+    "eom_residual",
     "initial_acceleration",
     "midspan_shape",
     "mode_values",
     "newmark_substep",
-    "quasi_static_midspan",
-    "residual",
     "static_state",
     "work_size",
 ]
@@ -87,11 +86,10 @@ def mode_values(x, beam_length, n, work):
         s, c = s * c1 + c * s1, c * c1 - s * s1
 
 
-WORK_PER_MODE = 9  # phi, dphi, ddphi, e, 1/Dg, and four predictor/residual vectors of length n + 2
-
-
 @cached_njit
 def work_size(n):
+    """Scratch length for n modes: phi, phi', phi'', e and 1/diag(J) (n each), and four vectors of n + 2
+    (residual, Newton correction, Newmark predictors)."""
     return 5 * n + 4 * (n + 2)
 
 
@@ -264,39 +262,18 @@ def newmark_substep(pk, xc, vc, ac, y, dy, ddy, dt, beta, gamma, tol, max_iter, 
 
 @cached_njit
 def static_state(pk, xc, swing_angle, y, dy):
-    """Static equilibrium with the trolley parked at x_c: beam deflected under the loads, cabin spring stretched
-    by m_d g / k_d, payload at ``swing_angle`` (0: hanging at rest), all velocities zero."""
+    """Static equilibrium with the trolley parked at x_c: beam deflected under the loads
+    (:func:`crane_env.physics.params.static_modal_coordinate`), cabin spring stretched by m_d g / k_d, payload at
+    ``swing_angle`` (0: hanging at rest), all velocities zero."""
     n = int(pk[P_NMODES])
-    mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
     md = pk[P_CABIN]
-    g = pk[P_G]
     lb = pk[P_LB]
     for i in range(n):
-        phi_i = math.sin((i + 1) * math.pi * xc / lb)
-        load = mt * g * phi_i + md * g * pk[P_HEADER + 2 * n + i]
-        y[i] = load / pk[P_HEADER + i]
+        y[i] = static_modal_coordinate(pk, n, i, math.sin((i + 1) * math.pi * xc / lb))
     y[n] = swing_angle
-    y[n + 1] = md * g / pk[P_KD] if md > 0.0 else 0.0
+    y[n + 1] = md * pk[P_G] / pk[P_KD] if md > 0.0 else 0.0
     for i in range(n + 2):
         dy[i] = 0.0
-
-
-@cached_njit
-def quasi_static_midspan(pk, xc):
-    """Static midspan deflection [m] with the loads where they are now (trolley at x_c): the reference from which
-    the 'dynamic' part of the deflection is measured."""
-    n = int(pk[P_NMODES])
-    mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
-    md = pk[P_CABIN]
-    g = pk[P_G]
-    lb = pk[P_LB]
-    w = 0.0
-    for i in range(n):
-        if (i % 2) == 0:  # sin(i pi / 2) = +1, 0, -1, 0, ...
-            sign = 1.0 if (i % 4) == 0 else -1.0
-            load = mt * g * math.sin((i + 1) * math.pi * xc / lb) + md * g * pk[P_HEADER + 2 * n + i]
-            w += sign * load / pk[P_HEADER + i]
-    return w
 
 
 def midspan_shape(n_modes: int) -> np.ndarray:
@@ -304,9 +281,10 @@ def midspan_shape(n_modes: int) -> np.ndarray:
     return np.sin(np.arange(1, n_modes + 1) * np.pi / 2.0).round(15)
 
 
-def residual(params: CraneParams, trolley_position: float, trolley_velocity: float, trolley_acceleration: float,
+def eom_residual(params: CraneParams, trolley_position: float, trolley_velocity: float, trolley_acceleration: float,
              y, dy, ddy) -> np.ndarray:
-    """The residual R(y, dy, ddy) of the equations of motion (see the module docstring), as a new array."""
+    """The residual R(y, dy, ddy) of the equations of motion (see the module docstring), as a new array: zero on
+    a solution.  (Not the residual policy, nor the residual swing of the evaluation metrics.)"""
     pk = params.packed()
     n = params.n_modes
     y = np.ascontiguousarray(y, dtype=float)

@@ -34,6 +34,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+
+from . import checks
 from ._jit import cached_njit
 
 __all__ = ["Newmark", "NewmarkConvergenceError", "SecondOrderSystem", "newmark_correct", "newmark_predict"]
@@ -91,14 +93,10 @@ class Newmark:
     max_iter: int = 25
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.gamma) and self.gamma >= 0.5):
-            raise ValueError(f"Newmark.gamma = {self.gamma!r} must be >= 0.5 (below it the method is unstable)")
-        if not (np.isfinite(self.beta) and 0.0 <= self.beta <= 0.5):
-            raise ValueError(f"Newmark.beta = {self.beta!r} must be in [0, 0.5]")
-        if not (self.tol > 0):
-            raise ValueError(f"Newmark.tol = {self.tol!r} must be > 0")
-        if int(self.max_iter) < 1:
-            raise ValueError(f"Newmark.max_iter = {self.max_iter!r} must be >= 1")
+        checks.number("Newmark", "gamma", self.gamma, low=0.5)  # below 1/2 the method is unstable
+        checks.number("Newmark", "beta", self.beta, low=0.0, high=0.5)
+        checks.positive("Newmark", "tol", self.tol)
+        checks.integer("Newmark", "max_iter", self.max_iter, low=1)
 
     @property
     def order(self) -> int:
@@ -142,8 +140,7 @@ class Newmark:
 
     def step(self, model, t: float, y: np.ndarray, dy: np.ndarray, ddy: np.ndarray, dt: float):
         """One step from t to t + dt.  Returns (y, dy, ddy, iterations)."""
-        if not (dt > 0 and np.isfinite(dt)):
-            raise ValueError(f"Newmark.step: dt = {dt!r} must be a finite number > 0")
+        checks.positive("Newmark.step", "dt", dt, unit="s")
         y_pred = y + dt * dy + dt * dt * (0.5 - self.beta) * ddy
         dy_pred = dy + dt * (1.0 - self.gamma) * ddy
         a = np.array(ddy, dtype=float)

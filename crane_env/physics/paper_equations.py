@@ -34,8 +34,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ._jit import cached_njit
 
+from . import checks
+from ._jit import cached_njit
 from .newmark import NewmarkConvergenceError
 from .params import CraneParams
 from .simulate import SimulationResult, validated_grid
@@ -49,8 +50,7 @@ _HDR = 12
 
 def paper_packed(params: CraneParams, damping_factor: float = 2.0) -> np.ndarray:
     """The paper model's parameters as a flat vector: header, then K_i, C_i (times ``damping_factor``), d_i."""
-    if not (math.isfinite(damping_factor) and damping_factor >= 0.0):
-        raise ValueError(f"paper_packed: damping_factor = {damping_factor!r} must be a finite number >= 0")
+    checks.number("paper_packed", "damping_factor", damping_factor, low=0.0)
     p = params
     n = p.n_modes
     out = np.zeros(_HDR + 3 * n)

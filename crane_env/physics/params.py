@@ -13,25 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["PACKED_FIELDS", "CraneParams", "packed_size"]
+from . import checks
+from ._jit import cached_njit
+from .layout import Layout
 
+__all__ = ["PACKED", "PACKED_FIELDS", "STEPS_PER_PERIOD", "CraneParams", "check_time_step", "packed_size",
+           "quasi_static_midspan", "static_modal_coordinate"]
 
-def _check_range(name: str, value, low: float, high: float, *, low_open: bool, high_open: bool,
-                 unit: str) -> float:
-    lb = "(" if low_open else "["
-    rb = ")" if high_open else "]"
-    hi = "inf" if math.isinf(high) else f"{high:g}"
-    allowed = f"{lb}{low:g}, {hi}{rb} {unit}".rstrip()
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"CraneParams.{name} = {value!r} must be a finite number in {allowed}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"CraneParams.{name} = {value!r} must be a finite number in {allowed}")
-    too_low = value <= low if low_open else value < low
-    too_high = value >= high if high_open else value > high
-    if too_low or too_high:
-        raise ValueError(f"CraneParams.{name} = {value!r} is outside the allowed range {allowed}")
-    return value
+#: Fewest time steps per period of each motion in :attr:`CraneParams.resolved_periods`.
+STEPS_PER_PERIOD = 10
 
 
 @dataclass(frozen=True)
@@ -44,31 +34,32 @@ class CraneParams:
     """
 
     trolley_mass: float = 20000.0
-    """m_c [kg]: trolley mass (>= 0)."""
+    """m_c [kg]: trolley mass, in [0, 1e6] (up to 1000 t)."""
     payload_mass: float = 20000.0
-    """m_p [kg]: payload (ladle) mass (>= 0; 0 removes the payload's load on the beam)."""
+    """m_p [kg]: payload (ladle) mass, in [0, 1e6] (up to 1000 t; 0 removes the payload's load on the beam)."""
     cabin_mass: float = 2000.0
-    """m_d [kg]: cabin mass (>= 0; 0 removes the cabin)."""
+    """m_d [kg]: cabin mass, in [0, 1e6] (0 removes the cabin)."""
     beam_length: float = 28.5
-    """l_b [m]: span of the simply supported main beam (> 0)."""
+    """l_b [m]: span of the simply supported main beam, in [1, 200]."""
     beam_density: float = 7820.0
-    """rho [kg/m^3]: density of the beam material (> 0)."""
+    """rho [kg/m^3]: density of the beam material, in [100, 30000] (foams excluded, up to heavy metals)."""
     beam_area: float = 0.128
-    """A [m^2]: cross-sectional area of the beam (> 0)."""
+    """A [m^2]: cross-sectional area of the beam, in [1e-5, 10]."""
     beam_inertia: float = 0.0093
-    """I [m^4]: second moment of area of the beam cross-section (> 0)."""
+    """I [m^4]: second moment of area of the beam cross-section, in [1e-9, 10]."""
     youngs_modulus: float = 2.06e11
-    """E [Pa]: Young's modulus of the beam (> 0)."""
+    """E [Pa]: Young's modulus of the beam, in [1e8, 1e15] (the top end, about 5000 times steel, stands for a
+    near-rigid girder)."""
     rope_length: float = 5.7
-    """l_p [m]: length of the rigid massless rope from trolley to payload (> 0)."""
+    """l_p [m]: length of the rigid massless rope from trolley to payload, in [0.1, 100]."""
     damping_ratio: float = 0.001
     """xi [-]: modal damping ratio of every beam mode, in [0, 1)."""
     gravity: float = 9.81
-    """g [m/s^2]: gravitational acceleration (> 0)."""
+    """g [m/s^2]: gravitational acceleration, in [1, 30] (the surface of any planet or moon a crane stands on)."""
     cabin_stiffness: float = 1e8
-    """k_d [N/m]: stiffness of the cabin suspension (>= 0; > 0 when the cabin has mass)."""
+    """k_d [N/m]: stiffness of the cabin suspension, in [0, 1e12] (> 0 when the cabin has mass)."""
     cabin_damping: float = 1e5
-    """c_d [N s/m]: damping of the cabin suspension (>= 0)."""
+    """c_d [N s/m]: damping of the cabin suspension, in [0, 1e10]."""
     cabin_position: float = 5.0
     """x_d [m]: position of the cabin along the beam, in [0, l_b]."""
     n_modes: int = 5
@@ -79,33 +70,13 @@ class CraneParams:
     """If False, the payload swing is linearised and decoupled from the beam's vertical motion (paper §4.4)."""
 
     def __post_init__(self) -> None:
-        inf = math.inf
-        ranges = {
-            "trolley_mass": (0.0, inf, False, True, "kg"),
-            "payload_mass": (0.0, inf, False, True, "kg"),
-            "cabin_mass": (0.0, inf, False, True, "kg"),
-            "beam_length": (0.0, inf, True, True, "m"),
-            "beam_density": (0.0, inf, True, True, "kg/m^3"),
-            "beam_area": (0.0, inf, True, True, "m^2"),
-            "beam_inertia": (0.0, inf, True, True, "m^4"),
-            "youngs_modulus": (0.0, inf, True, True, "Pa"),
-            "rope_length": (0.0, inf, True, True, "m"),
-            "damping_ratio": (0.0, 1.0, False, True, ""),
-            "gravity": (0.0, inf, True, True, "m/s^2"),
-            "cabin_stiffness": (0.0, inf, False, True, "N/m"),
-            "cabin_damping": (0.0, inf, False, True, "N s/m"),
-            "load_share": (0.0, 1.0, True, False, ""),
-        }
-        for name, (low, high, low_open, high_open, unit) in ranges.items():
-            object.__setattr__(self, name, _check_range(name, getattr(self, name), low, high, low_open=low_open,
-                                                        high_open=high_open, unit=unit))
-        object.__setattr__(self, "cabin_position", _check_range(
-            "cabin_position", self.cabin_position, 0.0, self.beam_length, low_open=False, high_open=False, unit="m"))
-        n = self.n_modes
-        if (isinstance(n, bool) or not isinstance(n, (int, float, np.integer, np.floating)) or not math.isfinite(n)
-                or int(n) != n or n < 1):
-            raise ValueError(f"CraneParams.n_modes = {n!r} must be an integer >= 1")
-        object.__setattr__(self, "n_modes", int(n))
+        for name, (low, high, low_open, high_open, unit) in _RANGES.items():
+            object.__setattr__(self, name, checks.number("CraneParams", name, getattr(self, name), low=low,
+                                                         high=high, low_open=low_open, high_open=high_open,
+                                                         unit=unit))
+        object.__setattr__(self, "cabin_position", checks.number(
+            "CraneParams", "cabin_position", self.cabin_position, low=0.0, high=self.beam_length, unit="m"))
+        object.__setattr__(self, "n_modes", checks.integer("CraneParams", "n_modes", self.n_modes, low=1))
         if self.cabin_mass > 0.0 and self.cabin_stiffness <= 0.0:
             raise ValueError(
                 "CraneParams.cabin_stiffness must be > 0 N/m when cabin_mass > 0 (a cabin on no spring falls off "
@@ -181,24 +152,39 @@ class CraneParams:
         return math.sqrt(self.gravity / self.rope_length)
 
     @property
+    def resolved_periods(self) -> dict[str, float]:
+        """The periods [s] of the motions the model is about, which a time step must resolve
+        (:func:`check_time_step`): the payload swing 2 pi sqrt(l_p / g) and the first mode of the bare beam
+        2 pi / omega_1 (the loaded beam's first mode is slower).  The cabin's suspension mode (36 Hz for Table 1) and
+        the higher beam modes are not among them: the env's 0.02 s step does not resolve them, by design
+        (Newmark stays stable and shifts their phases; docs/convergence.md says what that does to the cabin's
+        acceleration)."""
+        return {"swing period 2 pi sqrt(l_p/g)": self.swing_period,
+                "first beam mode period 2 pi/omega_1": 2.0 * math.pi / float(self.modal_frequencies[0])}
+
+    @property
+    def max_time_step(self) -> float:
+        """The largest time step [s] that resolves :attr:`resolved_periods` with ``STEPS_PER_PERIOD`` steps
+        each (Table 1: 0.0374 s, from the 0.374 s first beam mode)."""
+        return min(self.resolved_periods.values()) / STEPS_PER_PERIOD
+
+    @property
     def cabin_frequency(self) -> float:
         """sqrt(k_d / m_d) [rad/s] of the cabin on a rigid beam (0 without a cabin)."""
         return math.sqrt(self.cabin_stiffness / self.cabin_mass) if self.cabin_mass > 0 else 0.0
 
-    def static_midspan_deflection(self, trolley_position: float | None = None) -> float:
-        """Static midspan deflection [m, down] of the modal model under the loads (trolley at ``trolley_position``,
-        default midspan).  Converges to P l^3 / (48 E I) for a midspan load as N grows."""
-        x = 0.5 * self.beam_length if trolley_position is None else float(trolley_position)
-        i = self.mode_numbers
-        g = self.gravity
-        load = (self.girder_trolley_mass + self.girder_payload_mass) * g * np.sin(i * math.pi * x / self.beam_length)
-        load = load + self.cabin_mass * g * np.sin(i * math.pi * self.cabin_position / self.beam_length)
-        q = load / self.modal_stiffness
-        return float(np.sum(q * np.sin(i * math.pi / 2.0)))
+    def static_midspan_deflection(self, trolley_position=None):
+        """Static midspan deflection [m, down] of the modal model under the loads, with the trolley at
+        ``trolley_position`` [m] (default midspan; a float, or an array of positions for an array of deflections).
+        Converges to P l^3 / (48 E I) for a midspan load as N grows.  (:func:`quasi_static_midspan`.)"""
+        x = np.asarray(0.5 * self.beam_length if trolley_position is None else trolley_position, dtype=float)
+        phis = np.sin(np.multiply.outer(x.reshape(-1), self.mode_numbers) * math.pi / self.beam_length)
+        w = _quasi_static_midspans(self.packed(), self.n_modes, phis)
+        return float(w[0]) if x.ndim == 0 else w.reshape(x.shape)
 
     # ----------------------------------------------------------------------------------------------------------
     def packed(self) -> np.ndarray:
-        """The parameters as the flat float64 vector the compiled kernels read (layout: ``PACKED_FIELDS``)."""
+        """The parameters as the flat float64 vector the compiled kernels read (layout: ``PACKED``)."""
         n = self.n_modes
         out = np.empty(packed_size(n))
         out[P_TROLLEY] = self.girder_trolley_mass
@@ -213,22 +199,96 @@ class CraneParams:
         out[P_MODAL_MASS] = self.modal_mass
         out[P_NONLINEAR] = 1.0 if self.nonlinear else 0.0
         out[P_NMODES] = n
-        base = P_HEADER
-        out[base:base + n] = self.modal_stiffness
-        out[base + n:base + 2 * n] = self.modal_damping
-        out[base + 2 * n:base + 3 * n] = np.sin(self.mode_numbers * math.pi * self.cabin_position / self.beam_length)
+        for name, values in (("modal_stiffness", self.modal_stiffness), ("modal_damping", self.modal_damping),
+                             ("cabin_mode_shape", np.sin(self.mode_numbers * math.pi * self.cabin_position
+                                                         / self.beam_length))):
+            start = PACKED.array_offset(name, n)
+            out[start:start + n] = values
         return out
 
 
-# Layout of CraneParams.packed(); the kernels in model.py index with these constants.
-P_TROLLEY, P_PAYLOAD, P_CABIN, P_ROPE, P_G, P_KD, P_CD, P_XD, P_LB, P_MODAL_MASS, P_NONLINEAR, P_NMODES = range(12)
-P_HEADER = 12
-PACKED_FIELDS = (
-    "girder_trolley_mass", "girder_payload_mass", "cabin_mass", "rope_length", "gravity", "cabin_stiffness",
-    "cabin_damping", "cabin_position", "beam_length", "modal_mass", "nonlinear", "n_modes",
-    "modal_stiffness[N]", "modal_damping[N]", "cabin_mode_shape[N]",
-)
+# Allowed ranges of the float fields: (low, high, low open, high open, unit).  cabin_position's range depends on
+# beam_length and is checked on its own.
+_RANGES = {
+    "trolley_mass": (0.0, 1e6, False, False, "kg"),
+    "payload_mass": (0.0, 1e6, False, False, "kg"),
+    "cabin_mass": (0.0, 1e6, False, False, "kg"),
+    "beam_length": (1.0, 200.0, False, False, "m"),
+    "beam_density": (100.0, 30000.0, False, False, "kg/m^3"),
+    "beam_area": (1e-5, 10.0, False, False, "m^2"),
+    "beam_inertia": (1e-9, 10.0, False, False, "m^4"),
+    "youngs_modulus": (1e8, 1e15, False, False, "Pa"),
+    "rope_length": (0.1, 100.0, False, False, "m"),
+    "damping_ratio": (0.0, 1.0, False, True, ""),
+    "gravity": (1.0, 30.0, False, False, "m/s^2"),
+    "cabin_stiffness": (0.0, 1e12, False, False, "N/m"),
+    "cabin_damping": (0.0, 1e10, False, False, "N s/m"),
+    "load_share": (0.0, 1.0, True, False, ""),
+}
+
+
+def check_time_step(owner: str, name: str, dt, params: CraneParams) -> float:
+    """``dt`` [s] as a float if it is > 0 and resolves every period of ``params.resolved_periods`` (the payload
+    swing and the first bare beam mode) with at least ``STEPS_PER_PERIOD`` steps, i.e. ``dt <=
+    params.max_time_step``; else ``ValueError`` naming ``owner.name``, each unresolved period and the largest
+    allowed step.  Newmark's average-acceleration rule is unconditionally stable, so a step too large for these
+    periods would not fail: it would give wrong periods and amplitudes silently (``simulate(dt=5.0)``: a 58 %
+    wrong peak swing).  The cabin's suspension mode (36 Hz for Table 1) is deliberately not resolved at the
+    env's 0.02 s step and is not checked."""
+    return checks.time_step(owner, name, dt, params.resolved_periods, STEPS_PER_PERIOD)
+
+
+#: Layout of :meth:`CraneParams.packed`: the scalar header, then three arrays of N entries (modal stiffness K_i,
+#: modal damping C_i, cabin mode shape d_i = sin(i pi x_d / l_b)).  The kernels index with the P_* constants.
+PACKED = Layout("girder_trolley_mass", "girder_payload_mass", "cabin_mass", "rope_length", "gravity",
+                "cabin_stiffness", "cabin_damping", "cabin_position", "beam_length", "modal_mass", "nonlinear",
+                "n_modes", arrays=("modal_stiffness", "modal_damping", "cabin_mode_shape"))
+P_TROLLEY = PACKED.index("girder_trolley_mass")
+P_PAYLOAD = PACKED.index("girder_payload_mass")
+P_CABIN = PACKED.index("cabin_mass")
+P_ROPE = PACKED.index("rope_length")
+P_G = PACKED.index("gravity")
+P_KD = PACKED.index("cabin_stiffness")
+P_CD = PACKED.index("cabin_damping")
+P_XD = PACKED.index("cabin_position")
+P_LB = PACKED.index("beam_length")
+P_MODAL_MASS = PACKED.index("modal_mass")
+P_NONLINEAR = PACKED.index("nonlinear")
+P_NMODES = PACKED.index("n_modes")
+P_HEADER = PACKED.size
+PACKED_FIELDS = PACKED.names + tuple(f"{name}[N]" for name in PACKED.arrays)
 
 
 def packed_size(n_modes: int) -> int:
-    return P_HEADER + 3 * n_modes
+    return PACKED.row_size(n_modes)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# The static deflection under the loads, on the packed vector: the one implementation (CraneParams, the equations'
+# static state and the env kernel's quasi-static reference use it).  Here, not in equations.py, because
+# CraneParams uses it and equations.py imports this module.
+@cached_njit(inline="always")
+def static_modal_coordinate(pk, n, i, phi_i):
+    """q_i [m, down] of mode i (0-based) of the beam at rest under the loads, with phi_i = sin((i + 1) pi x_c /
+    l_b) at the trolley: (M_t g phi_i + m_d g d_i) / K_i."""
+    load = (pk[P_TROLLEY] + pk[P_PAYLOAD]) * pk[P_G] * phi_i + pk[P_CABIN] * pk[P_G] * pk[P_HEADER + 2 * n + i]
+    return load / pk[P_HEADER + i]
+
+
+@cached_njit(inline="always")
+def quasi_static_midspan(pk, n, phi):
+    """Static midspan deflection [m, down] with the loads where they are now, phi[i] = sin((i + 1) pi x_c / l_b)
+    at the trolley: sum_i sin((i + 1) pi / 2) q_i (even modes have a node at midspan).  The reference from which
+    the 'dynamic' part of the midspan deflection is measured."""
+    w = 0.0
+    for i in range(0, n, 2):
+        w += (1.0 if (i % 4) == 0 else -1.0) * static_modal_coordinate(pk, n, i, phi[i])
+    return w
+
+
+@cached_njit
+def _quasi_static_midspans(pk, n, phis):
+    out = np.empty(phis.shape[0])
+    for k in range(phis.shape[0]):
+        out[k] = quasi_static_midspan(pk, n, phis[k])
+    return out

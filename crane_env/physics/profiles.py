@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import checks
+
 __all__ = [
     "SHAPERS",
     "ConstantSpeedProfile",
@@ -25,13 +27,6 @@ __all__ = [
     "zv_shaper",
     "zvd_shaper",
 ]
-
-
-def _finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return value
 
 
 @dataclass(frozen=True)
@@ -59,19 +54,15 @@ class TrapezoidalProfile:
     _phases: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("start", "end", "v_max", "accel_time", "t_start"):
-            _finite(f"TrapezoidalProfile.{name}", getattr(self, name))
+        owner = "TrapezoidalProfile"
+        checks.number(owner, "start", self.start, unit="m")
+        checks.number(owner, "end", self.end, unit="m")
+        checks.positive(owner, "v_max", self.v_max, unit="m/s")
+        checks.positive(owner, "accel_time", self.accel_time, unit="s")
         if self.decel_time is None:
             object.__setattr__(self, "decel_time", float(self.accel_time))
-        _finite("TrapezoidalProfile.decel_time", self.decel_time)
-        if self.v_max <= 0:
-            raise ValueError(f"TrapezoidalProfile.v_max = {self.v_max!r} must be > 0 m/s")
-        if self.accel_time <= 0:
-            raise ValueError(f"TrapezoidalProfile.accel_time = {self.accel_time!r} must be > 0 s")
-        if self.decel_time <= 0:
-            raise ValueError(f"TrapezoidalProfile.decel_time = {self.decel_time!r} must be > 0 s")
-        if self.t_start < 0:
-            raise ValueError(f"TrapezoidalProfile.t_start = {self.t_start!r} must be >= 0 s")
+        checks.positive(owner, "decel_time", self.decel_time, unit="s")
+        checks.number(owner, "t_start", self.t_start, low=0.0, unit="s")
         distance = abs(self.end - self.start)
         acc = self.v_max / self.accel_time
         dec = self.v_max / self.decel_time
@@ -147,8 +138,8 @@ class ConstantSpeedProfile:
     speed: float
 
     def __post_init__(self) -> None:
-        _finite("ConstantSpeedProfile.start", self.start)
-        _finite("ConstantSpeedProfile.speed", self.speed)
+        checks.number("ConstantSpeedProfile", "start", self.start, unit="m")
+        checks.number("ConstantSpeedProfile", "speed", self.speed, unit="m/s")
 
     duration = math.inf
 
@@ -169,7 +160,8 @@ class StationaryProfile:
     position_m: float
 
     def __init__(self, position: float):
-        object.__setattr__(self, "position_m", _finite("StationaryProfile.position", position))
+        object.__setattr__(self, "position_m", checks.number("StationaryProfile", "position", position,
+                                                                      unit="m"))
 
     duration = 0.0
 
@@ -186,10 +178,8 @@ class StationaryProfile:
 # ---------------------------------------------------------------------------------------------------------------
 # Input shapers: (amplitudes, times) for a mode of natural frequency omega [rad/s] and damping ratio zeta.
 def _damped_half_period(omega: float, zeta: float) -> tuple[float, float]:
-    if not (omega > 0 and math.isfinite(omega)):
-        raise ValueError(f"shaper frequency omega = {omega!r} must be a finite number > 0 rad/s")
-    if not (0.0 <= zeta < 1.0):
-        raise ValueError(f"shaper damping ratio zeta = {zeta!r} must be in [0, 1)")
+    checks.positive("shaper", "omega", omega, unit="rad/s")
+    checks.number("shaper", "zeta", zeta, low=0.0, high=1.0, high_open=True)
     wd = omega * math.sqrt(1.0 - zeta * zeta)
     k = math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta))
     return math.pi / wd, k
@@ -212,8 +202,7 @@ def zvd_shaper(omega: float, zeta: float = 0.0):
 def ei_shaper(omega: float, zeta: float = 0.0, vtol: float = 0.05):
     """Extra-insensitive shaper (undamped design formula) with tolerable residual vibration ``vtol``."""
     half, _ = _damped_half_period(omega, zeta)
-    if not (0.0 < vtol < 1.0):
-        raise ValueError(f"ei_shaper vtol = {vtol!r} must be in (0, 1)")
+    checks.number("ei_shaper", "vtol", vtol, low=0.0, high=1.0, low_open=True, high_open=True)
     amps = np.array([(1.0 + vtol) / 4.0, (1.0 - vtol) / 2.0, (1.0 + vtol) / 4.0])
     return amps, np.array([0.0, half, 2.0 * half])
 
@@ -227,8 +216,7 @@ def shaped_peak_fraction(amplitudes, times, ramp_time: float) -> float:
     longer than the shaper, its largest amplitude if the ramp is shorter than every impulse spacing)."""
     amps = np.asarray(amplitudes, dtype=float)
     ts = np.asarray(times, dtype=float)
-    if not ramp_time > 0:
-        raise ValueError(f"shaped_peak_fraction: ramp_time = {ramp_time!r} must be > 0 s")
+    checks.positive("shaped_peak_fraction", "ramp_time", ramp_time, unit="s")
     return float(max(amps[(ts <= ti) & (ts > ti - ramp_time)].sum() for ti in ts))
 
 
@@ -241,8 +229,8 @@ def fastest_shaped_ramp_time(amplitudes, times, v_max: float, a_max: float) -> f
     ramp at a_max.  The answer is one of the candidates tau_s = v_max s / a_max, s a sum of consecutive
     amplitudes; the smallest feasible one is returned."""
     amps = np.asarray(amplitudes, dtype=float)
-    if not (v_max > 0 and a_max > 0 and math.isfinite(v_max) and math.isfinite(a_max)):
-        raise ValueError(f"fastest_shaped_ramp_time: v_max = {v_max!r} and a_max = {a_max!r} must be > 0")
+    checks.positive("fastest_shaped_ramp_time", "v_max", v_max, unit="m/s")
+    checks.positive("fastest_shaped_ramp_time", "a_max", a_max, unit="m/s^2")
     sums = {float(amps[i:j].sum()) for i in range(amps.size) for j in range(i + 1, amps.size + 1)}
     for s in sorted(sums):
         tau = v_max * s / a_max

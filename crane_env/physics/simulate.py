@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import checks
 from ._jit import cached_njit
 from .equations import initial_acceleration, midspan_shape, newmark_substep, static_state, work_size
 from .newmark import NewmarkConvergenceError
-from .params import P_NMODES, CraneParams
+from .params import P_NMODES, CraneParams, check_time_step
 
 __all__ = ["SimulationResult", "simulate", "trolley_grid"]
 
@@ -98,10 +99,8 @@ class SimulationResult:
 
 def trolley_grid(profile, t_end: float, dt: float):
     """Time grid and the trolley's piecewise-constant-acceleration path on it: (t, x, v, a_segment)."""
-    if not (math.isfinite(dt) and dt > 0):
-        raise ValueError(f"simulate: dt = {dt!r} must be a finite number > 0 s")
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"simulate: t_end = {t_end!r} must be a finite number > 0 s")
+    dt = checks.positive("trolley_grid", "dt", dt, unit="s")
+    t_end = checks.positive("trolley_grid", "t_end", t_end, unit="s")
     n_steps = int(math.ceil(t_end / dt - 1e-9))
     t = dt * np.arange(n_steps + 1)
     x = np.asarray(profile.position(t), dtype=float)
@@ -112,16 +111,17 @@ def trolley_grid(profile, t_end: float, dt: float):
 
 def validated_grid(caller: str, params, profile, t_end: float, dt: float, initial_state: str,
                    initial_swing_angle: float, max_iter: int):
-    """Check the arguments shared by the simulators and return the trolley grid (t, x, v, a_segment)."""
+    """Check the arguments shared by the simulators (``dt`` must resolve the model's periods:
+    :func:`crane_env.physics.params.check_time_step`) and return the trolley grid (t, x, v, a_segment)."""
     if not isinstance(params, CraneParams):
-        raise TypeError(f"{caller}: params must be a CraneParams")
+        raise TypeError(f"{caller}: params must be a CraneParams, got {type(params).__name__}")
     if initial_state not in ("static", "zero"):
-        raise ValueError(f"{caller}: initial_state = {initial_state!r} must be 'static' or 'zero'")
-    if not math.isfinite(initial_swing_angle) or abs(initial_swing_angle) >= math.pi / 2:
-        raise ValueError(f"{caller}: initial_swing_angle = {initial_swing_angle!r} must be in (-pi/2, pi/2) rad")
-    if int(max_iter) < 1:
-        raise ValueError(f"{caller}: max_iter = {max_iter!r} must be >= 1")
-    t, x, v, a_seg = trolley_grid(profile, t_end, dt)
+        raise ValueError(f"{caller}.initial_state = {initial_state!r} must be 'static' or 'zero'")
+    checks.number(caller, "initial_swing_angle", initial_swing_angle, low=-math.pi / 2, high=math.pi / 2,
+                  low_open=True, high_open=True, unit="rad")
+    checks.integer(caller, "max_iter", max_iter, low=1)
+    checks.positive(caller, "t_end", t_end, unit="s")
+    t, x, v, a_seg = trolley_grid(profile, t_end, check_time_step(caller, "dt", dt, params))
     if np.any(~np.isfinite(x)) or np.any(~np.isfinite(v)):
         raise ValueError(f"{caller}: the profile gave non-finite positions or velocities")
     lb = params.beam_length
@@ -151,7 +151,10 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
         profile: any object with ``position(t)`` and ``velocity(t)`` (see :mod:`crane_env.physics.profiles`).  Over each
             step the trolley moves with the constant acceleration (v(t+dt) - v(t)) / dt, which is exact for the
             piecewise-linear speed of a trapezoid whose corners lie on the time grid.
-        t_end, dt: duration and Newmark step [s].
+        t_end, dt: duration and Newmark step [s].  ``dt`` must resolve the swing and the first beam mode with
+            10 steps per period each (``params.max_time_step``: 0.0374 s for Table 1; see
+            :func:`crane_env.physics.params.check_time_step`), since the unconditionally stable Newmark rule
+            would otherwise give wrong results without failing.
         initial_swing_angle: theta(0) [rad], with the payload at rest.
         initial_state: ``"static"`` (default): beam deflected under the loads at the start position, cabin
             spring stretched, payload hanging at rest.  ``"zero"``: every coordinate zero, as the paper does
@@ -163,7 +166,7 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
         gamma, beta: Newmark parameters; tol, max_iter: Newton convergence per step.
 
     Raises:
-        ValueError: for invalid arguments.  NewmarkConvergenceError: if a step does not converge (the
+        ValueError: for invalid arguments (naming the argument and its allowed range).  NewmarkConvergenceError: if a step does not converge (the
         message says when).
     """
     t, x, v, a_seg = validated_grid("simulate", params, profile, t_end, dt, initial_state, initial_swing_angle,

@@ -16,8 +16,8 @@ trolley and payload masses; the cabin hangs with its whole mass.
 
 Usage::
 
-    python tools/derive_eom.py            # prints the residual rows for N = 2
-    from derive_eom import residual_rows, residual_function   (tools/ on sys.path)
+    python -m crane_env.studies.derivation   # prints the residual rows for N = 2
+    from crane_env.studies.derivation import residual_rows, residual_function
 
 Time derivatives are taken with an explicit chain rule (``total_derivative``): d/dt f = sum_k f_{y_k} y'_k +
 f_{y'_k} y''_k + f_X V + f_V A.  No sympy ``Function`` objects are needed, which keeps N = 3 fast.
@@ -205,7 +205,7 @@ def unscaled_rows(n_modes: int, nonlinear: bool = True):
 
 @functools.lru_cache(maxsize=None)
 def residual_rows(n_modes: int, nonlinear: bool = True):
-    """The residual rows in the scaling of ``crane_env.physics.equations.residual``.
+    """The residual rows in the scaling of ``crane_env.physics.equations.eom_residual``.
 
     Beam rows and the cabin row are Lagrange's equations as they come (newtons); the swing row is divided by
     s m_p l_p, so it reads l th'' + A cos th + (g - u) sin th (nonlinear) or l th'' + A + g th (linearised).
@@ -253,7 +253,7 @@ def _residual_callable(n_modes: int, nonlinear: bool):
 
 def residual_function(n_modes: int, nonlinear: bool = True):
     """A numeric residual f(params, x_c, v_c, a_c, y, dy, ddy) -> ndarray, same rows and scaling as
-    ``crane_env.physics.equations.residual`` (but computed from the sympy derivation)."""
+    ``crane_env.physics.equations.eom_residual`` (but computed from the sympy derivation)."""
     fn = _residual_callable(n_modes, nonlinear)
 
     def residual(params, x_c, v_c, a_c, y, dy, ddy):

@@ -1,7 +1,7 @@
 """Every number that ``docs/model.md`` quotes about the paper, computed from Table 1 and the model.
 
-    python tools/paper_numbers.py            # everything (about a minute on this machine)
-    python tools/paper_numbers.py --quick    # skip the independent scipy integrations of the paper's equations
+    python -m crane_env.studies.paper_numbers            # everything (about a minute on this machine)
+    python -m crane_env.studies.paper_numbers --quick    # skip the independent scipy integrations of the paper's equations
 
 Sections: Table 1's derived values; the static midspan deflection Table 1 implies against the deflections the
 paper reports, with the factor each candidate misprint would need; the swing angles and the paper's units
@@ -10,7 +10,8 @@ decays with (ours against the paper's eq. 11/13/Appendix); the effect of each of
 the nominal move (the paper's eqs. 13-15 integrated independently with scipy); the stability of Newmark with
 the paper's eq. (18) bound and of the paper's staggered one-pass scheme (§3).
 
-The functions are importable (tests/test_paper_numbers.py uses them); ``main()`` prints.  All runs use the
+The functions are importable (tests/test_paper_numbers.py uses them); ``main()`` prints.  The scipy
+integrations live in :mod:`.paper_integration`, the stability analyses in :mod:`.paper_stability`.  All runs use the
 paper's Table 1 (``CraneParams()``) unless a line says otherwise, load share 0.5 (§4.2), dt = 1 ms.
 """
 
@@ -19,14 +20,16 @@ from __future__ import annotations
 import argparse
 import functools
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 
-from crane_env import CraneParams, StationaryProfile, TrapezoidalProfile, simulate
-from crane_env.physics.simulate import simulate_kernel
-from crane_env.physics.equations import static_state
+from crane_env.physics.params import CraneParams
+from crane_env.physics.profiles import StationaryProfile
+from crane_env.physics.simulate import simulate, simulate_kernel
+
+from .paper_integration import paper_equation_effects
+from .paper_stability import newmark_sdof_spectral_radius, staggered_analysis
+from .scenario import ACCEL_TIME, DT, START, TABLE1, paper_profile
 
 
 # ---- what the paper reports (section: value) -------------------------------------------------------------------
@@ -42,15 +45,6 @@ PAPER = {
     "swing_rad": {0.4: (0.17, 0.18), 0.8: (0.32, 0.38), 1.2: (0.49, 0.55)},  # §4.2.1 (accel, decel) "rad"
     "swing_period_s": 4.7894,                                            # §4.2.1
 }
-
-START, END, ACCEL_TIME = 2.25, 26.25, 5.0
-TABLE1 = CraneParams()  # the paper's Table 1, load share 0.5
-DT = 1e-3
-
-
-def paper_profile(v_max: float) -> TrapezoidalProfile:
-    """The paper's Fig. 4 speed pattern: 2.25 m -> 26.25 m, 5 s ramps, cruise at v_max."""
-    return TrapezoidalProfile(START, END, v_max, ACCEL_TIME)
 
 
 @functools.lru_cache(maxsize=None)
@@ -301,221 +295,204 @@ def paper_damping_ratio(params: CraneParams = TABLE1, mode: int = 1) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------------------------
-# the paper's equations (13)-(15) integrated independently (scipy), to size each of its errors
-def _segments(prof, t_end):
-    knots = sorted({0.0, *[float(x) for x in _corner_times(prof)], t_end})
-    return [(a, b) for a, b in zip(knots[:-1], knots[1:]) if b > a and a < t_end]
-
-
-def _corner_times(prof):
-    _, t_acc, t_cruise, t_dec = prof._phases
-    t0 = prof.t_start
-    return [t0, t0 + t_acc, t0 + t_acc + t_cruise, t0 + t_acc + t_cruise + t_dec]
-
-
-def integrate_rows(rows, S, coords, rates, accels, params: CraneParams, prof, t_end: float, y0, dy0,
-                   rtol: float = 1e-7):
-    """Integrate rows(y, y', y'') = 0 (linear in y'') with scipy DOP853, segment by segment between the profile's
-    corners (the trolley acceleration jumps there).  Returns t, Y (2n x steps), the accelerations on the grid."""
-    from scipy.integrate import solve_ivp
-
-    from . import derivation as de
-
-    acc = de.ode_function(rows, S, coords, rates, accels)
-    pv = de.param_values(params)
-    m = len(coords)
-    state = np.r_[y0, dy0]
-    ts, ys, dds = [], [], []
-    for a, b in _segments(prof, t_end):
-        A = float(prof.acceleration(0.5 * (a + b)))
-
-        def f(t, s, A=A):
-            X = float(prof.position(t))
-            V = float(prof.velocity(t))
-            return np.r_[s[m:], acc(pv, X, V, A, s[:m], s[m:])]
-
-        k = max(1, int(round((b - a) / DT)))
-        grid = np.linspace(a, b, k + 1)
-        sol = solve_ivp(f, (a, b), state, method="DOP853", rtol=rtol, atol=1e-12, t_eval=grid)
-        if sol.status != 0:
-            raise RuntimeError(sol.message)
-        state = sol.y[:, -1]
-        ts.append(sol.t[:-1])
-        ys.append(sol.y[:, :-1])
-        dds.append(np.array([f(tt, ss)[m:] for tt, ss in zip(sol.t[:-1], sol.y[:, :-1].T)]).T)
-    ts.append(np.array([t_end]))
-    ys.append(state[:, None])
-    dds.append(f(t_end, state)[m:][:, None])
-    return np.concatenate(ts), np.concatenate(ys, axis=1), np.concatenate(dds, axis=1)
-
-
-def paper_equation_effects(n_modes: int = 3, cabin_stiffness: float = 1e8, initial_state: str = "static",
-                           include_ours_scipy: bool = True, paper: bool = True) -> dict:
-    """Peak midspan deflection [mm], and after the first second (past the start transient of the cabin)
-    the peak |cabin acceleration| [m/s^2] and peak |spring stretch - static stretch| [mm], on the nominal
-    move: our equations (simulate, and the sympy rows integrated by scipy) against the paper's (13)-(15) as
-    printed and with its errors corrected one at a time.
-    initial_state "static" (equilibrium) or "zero" (the paper's §3 start: every coordinate zero)."""
-    from . import derivation as de
-
-    p = CraneParams(n_modes=n_modes, cabin_stiffness=cabin_stiffness)
-    n = n_modes
-    prof = paper_profile(1.2)
-    t_end = prof.duration
-    mid = np.sin(np.arange(1, n + 1) * np.pi / 2).round(15)
-    dvec = np.sin(np.arange(1, n + 1) * np.pi * p.cabin_position / p.beam_length)
-    y0 = np.zeros(n + 2)
-    dy0 = np.zeros(n + 2)
-    if initial_state == "static":
-        static_state(p.packed(), START, 0.0, y0, dy0)
-    stretch0 = p.cabin_mass * p.gravity / p.cabin_stiffness
-
-    def summary(t, w, cab_acc, stretch):
-        late = t >= 1.0
-        return (1e3 * float(np.max(w)), float(np.abs(cab_acc[late]).max()),
-                1e3 * float(np.abs(stretch[late] - stretch0).max()))
-
-    out = {}
-    sim = simulate(p, prof, t_end=t_end, dt=DT, initial_state=initial_state)
-    out["ours (simulate)"] = summary(sim.t, sim.midspan_deflection, sim.cabin_acceleration,
-                                     sim.cabin_relative_displacement)
-    S = de.make_symbols(n)
-    if include_ours_scipy:
-        t, Y, DD = integrate_rows(de.residual_rows(n), S, S.y, S.dy, S.ddy, p, prof, t_end, y0, dy0)
-        out["ours (sympy rows, scipy)"] = summary(t, mid @ Y[:n], dvec @ DD[:n] + DD[n + 1], Y[n + 1])
-    if not paper:
-        return out
-    P = de.paper_symbols(n)
-    z0 = y0.copy()
-    if initial_state == "static":
-        z0[n + 1] = dvec @ y0[:n] + stretch0  # the paper's z_d: absolute cabin displacement
-    variants = {
-        "paper (13)-(15) as printed": ("printed", "printed"),
-        "paper, x_c'' corrected": ("corrected", "printed"),
-        "paper, x_c'' and damping corrected": ("corrected", "corrected"),
-    }
-    for name, (xc, dc) in variants.items():
-        rows = de.paper_printed_rows(n, xc_term=xc, damping_coefficient=dc)
-        t, Y, DD = integrate_rows(rows, P, P.y, P.dy, P.ddy, p, prof, t_end, z0, dy0)
-        out[name] = summary(t, mid @ Y[:n], DD[n + 1], Y[n + 1] - dvec @ Y[:n])
-    return out
-
-
-# ---------------------------------------------------------------------------------------------------------------
-# integrator stability: eq. (18), and the staggered scheme of §3
-def newmark_sdof_spectral_radius(omega_dt: float, gamma: float, beta: float) -> float:
-    """Spectral radius of one Newmark step of u'' + omega^2 u = 0 (state u, v, a; dt = 1)."""
-    w2 = omega_dt**2
-    amp = np.zeros((3, 3))
-    for j in range(3):
-        s = np.zeros(3)
-        s[j] = 1.0
-        u, v, a = s
-        u_p = u + v + (0.5 - beta) * a
-        v_p = v + (1 - gamma) * a
-        a1 = -w2 * u_p / (1 + beta * w2)
-        amp[:, j] = (u_p + beta * a1, v_p + gamma * a1, a1)
-    return float(np.max(np.abs(np.linalg.eigvals(amp))))
-
-
-def _paper_linear_matrices(params: CraneParams, trolley_position: float):
-    """The paper's linearised beam+cabin system at rest (trolley parked, no swing), in its coordinates (q, z_d):
-    beam  (M_b I + M_t phi phi^T + m_d d d^T) q'' + (C + c_d d d^T) q' + (K + k_d d d^T) q
-              = d (m_d z'' + c_d z' + k_d z)
-    cabin m_d z'' + c_d z' + k_d z = d.(m_d q'' + c_d q' + k_d q)        (eqs. 13, 15 and A.1)"""
-    p = params
-    i = p.mode_numbers
-    phi = np.sin(i * math.pi * trolley_position / p.beam_length)
-    d = np.sin(i * math.pi * p.cabin_position / p.beam_length)
-    mt = p.girder_trolley_mass + p.girder_payload_mass
-    md, kd, cd = p.cabin_mass, p.cabin_stiffness, p.cabin_damping
-    Mb = p.modal_mass * np.eye(p.n_modes) + mt * np.outer(phi, phi) + md * np.outer(d, d)
-    Cb = np.diag(p.modal_damping) + cd * np.outer(d, d)
-    Kb = np.diag(p.modal_stiffness) + kd * np.outer(d, d)
-    return Mb, Cb, Kb, d, md, cd, kd
-
-
-def _newmark_linear_step(M, C, K, f1, u, v, a, dt, beta=0.25, gamma=0.5):
-    up = u + dt * v + dt * dt * (0.5 - beta) * a
-    vp = v + dt * (1 - gamma) * a
-    a1 = np.linalg.solve(M + gamma * dt * C + beta * dt * dt * K, f1 - C @ vp - K @ up)
-    return up + beta * dt * dt * a1, vp + gamma * dt * a1, a1
-
-
-def _coupled_matrices(Mb, Cb, Kb, d, md, cd, kd):
-    """The paper's linearised beam+cabin system as one (N+1)-dof system in (q, z_d)."""
-    col = d[:, None]
-    row = d[None, :]
-    M = np.block([[Mb, -md * col], [-md * row, np.array([[md]])]])
-    C = np.block([[Cb, -cd * col], [-cd * row, np.array([[cd]])]])
-    K = np.block([[Kb, -kd * col], [-kd * row, np.array([[kd]])]])
-    return M, C, K
-
-
-def amplification_matrix(cabin_stiffness: float, dt: float, n_modes: int = 5, staggered: bool = True):
-    """One step of the paper's §3 procedure on its linearised beam+cabin system (trolley and payload parked at
-    midspan, no swing) as a matrix on the state (q, q', q'', z_d, z_d', z_d''): (1) Newmark on the beam (eq. 16)
-    with the cabin force of F(t) (A.1) taken from the previous step, (2) Newmark on the cabin (15) with the new
-    beam state.  staggered=False: one Newmark step of the coupled system, as crane_env does.
-    Also returns the exact continuous eigenvalues of the system."""
-    p = CraneParams(n_modes=n_modes, cabin_stiffness=cabin_stiffness)
-    Mb, Cb, Kb, d, md, cd, kd = _paper_linear_matrices(p, 0.5 * p.beam_length)
-    M, C, K = _coupled_matrices(Mb, Cb, Kb, d, md, cd, kd)
-    n = n_modes
-    size = 3 * n + 3
-    amp = np.zeros((size, size))
-    for j in range(size):
-        s = np.zeros(size)
-        s[j] = 1.0
-        q, dq, ddq = s[:n], s[n:2 * n], s[2 * n:3 * n]
-        z, dz, ddz = s[3 * n:3 * n + 1], s[3 * n + 1:3 * n + 2], s[3 * n + 2:]
-        if staggered:
-            f_beam = d * (md * ddz[0] + cd * dz[0] + kd * z[0])  # cabin state of the previous step
-            q1, dq1, ddq1 = _newmark_linear_step(Mb, Cb, Kb, f_beam, q, dq, ddq, dt)
-            f_cab = np.array([d @ (md * ddq1 + cd * dq1 + kd * q1)])
-            z1, dz1, ddz1 = _newmark_linear_step(np.array([[md]]), np.array([[cd]]), np.array([[kd]]), f_cab,
-                                                 z, dz, ddz, dt)
-        else:
-            u1, v1, a1 = _newmark_linear_step(M, C, K, np.zeros(n + 1), np.r_[q, z], np.r_[dq, dz],
-                                              np.r_[ddq, ddz], dt)
-            q1, dq1, ddq1, z1, dz1, ddz1 = u1[:n], v1[:n], a1[:n], u1[n:], v1[n:], a1[n:]
-        amp[:, j] = np.r_[q1, dq1, ddq1, z1, dz1, ddz1]
-    m = n + 1
-    state = np.block([[np.zeros((m, m)), np.eye(m)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
-    return amp, np.linalg.eigvals(state)
-
-
-def staggered_analysis(cabin_stiffness: float, dt: float, n_modes: int = 5, staggered: bool = True) -> dict:
-    """Spectral radius of one step (> 1: unstable), the largest growth rate [1/s], and the damping ratio the
-    scheme gives the fundamental mode (from the step's eigenvalue nearest the exact fundamental frequency)
-    against the exact one."""
-    amp, exact = amplification_matrix(cabin_stiffness, dt, n_modes, staggered)
-    lam = np.linalg.eigvals(amp)
-    rho = float(np.max(np.abs(lam)))
-    lam = lam[np.abs(lam) > 1e-9].astype(complex)
-    s = np.log(lam) / dt
-    s = s[s.imag >= -1e-12]
-    exact = exact[exact.imag > 0]
-    fund = exact[np.argmin(exact.imag)]
-    k = int(np.argmin(np.abs(s - fund)))
-    return {
-        "rho": rho,
-        "max_growth_per_s": float(s.real.max()),
-        "growth_frequency": float(abs(s[np.argmax(s.real)].imag)),
-        "omega_1": float(fund.imag),
-        "zeta_1_exact": float(-fund.real / abs(fund)),
-        "zeta_1_scheme": float(-s[k].real / abs(s[k])),
-        "omega_1_scheme": float(abs(s[k].imag)),
-    }
-
-
-def staggered_spectral_radius(cabin_stiffness: float, dt: float, n_modes: int = 5, staggered: bool = True) -> float:
-    return staggered_analysis(cabin_stiffness, dt, n_modes, staggered)["rho"]
-
-
-# ---------------------------------------------------------------------------------------------------------------
 def _fmt(x, nd=3):
     return f"{x:.{nd}f}"
+
+
+def _paper_trolley_line() -> tuple[float, float]:
+    """The line through the paper's 10 / 20 / 30 t deflections: (slope [mm/t], intercept [mm])."""
+    return fit_line([10, 20, 30], list(PAPER["deflection_by_trolley_mass_mm"].values()))
+
+
+def _print_table1(p: CraneParams) -> None:
+    """Table 1's derived values."""
+    print("== Table 1, derived ==")
+    print(f"m_b = rho A = {p.beam_mass_per_length:.2f} kg/m; girder mass {p.beam_mass:.0f} kg; "
+          f"modal mass m_b l_b/2 = {p.modal_mass:.1f} kg; EI = {p.bending_stiffness:.4e} N m^2")
+    print("omega_i [rad/s] =", np.round(p.modal_frequencies, 3), " f_1 =", _fmt(p.modal_frequencies[0] / 2 / math.pi),
+          "Hz")
+    print(f"cabin on a rigid beam: sqrt(k_d/m_d) = {p.cabin_frequency:.1f} rad/s; zeta_d = c_d/(2 sqrt(k_d m_d)) = "
+          f"{p.cabin_damping / (2 * math.sqrt(p.cabin_stiffness * p.cabin_mass)):.4f}")
+    print(f"swing period 2 pi sqrt(l_p/g) = {p.swing_period:.4f} s")
+    mt = p.girder_trolley_mass + p.girder_payload_mass
+    print(f"modal stiffness K_1 = EI (pi/l_b)^4 l_b/2 = {p.modal_stiffness[0]:.4e} N/m; the spurious stiffness "
+          f"of eq. (13)'s x_c' term, M_t v_c pi/l_b at 1.2 m/s = {mt * 1.2 * math.pi / p.beam_length:.4e} N/m "
+          f"({mt * 1.2 * math.pi / p.beam_length / p.modal_stiffness[0]:.2e} K_1)")
+
+
+def _print_statics(p: CraneParams) -> dict:
+    """The static midspan deflection Table 1 implies; returns static_numbers()."""
+    print("\n== Static midspan deflection Table 1 implies (trolley + payload at midspan) ==")
+    s = static_numbers(p)
+    print(f"half of trolley+payload, P = {s['P_half_N']:.0f} N: P l^3/48EI = {s['half_load_mm']:.2f} mm "
+          f"(full loads: {s['full_load_mm']:.2f} mm)")
+    print(f"cabin m_d g at x_d = 5 m adds {s['cabin_mm']:.3f} mm at midspan; half loads + cabin = "
+          f"{s['half_plus_cabin_mm']:.2f} mm")
+    print(f"modal model N = 5: {s['modal_N5_mm']:.2f} mm with cabin, {s['modal_N5_no_cabin_mm']:.2f} mm without "
+          f"(N = 1: {s['modal_N1_no_cabin_mm']:.2f} mm)")
+    print(f"beam self-weight alone (5 m_b g l^4 / 384 EI, not part of the model's deflection): "
+          f"{s['self_weight_mm']:.2f} mm")
+    print(f"slope: {s['per_tonne_trolley_mm']:.4f} mm per tonne of trolley mass (load share 0.5)")
+    return s
+
+
+def _print_deflections(p: CraneParams) -> None:
+    """The deflections the paper reports against ours, from both starts."""
+    print("\n== Reported deflections against ours (peak midspan, mm) ==")
+    studies = deflection_studies()
+    for st in ("static", "zero"):
+        print(f"-- start: {st}")
+        sp_ = studies[("speed", st)]
+        for v, paper in PAPER["deflection_by_speed_mm"].items():
+            print(f"  v = {v} m/s: paper {paper} mm, ours {sp_[v]:.2f} mm, ratio ours/paper {sp_[v] / paper:.1f}")
+        tr = studies[("trolley", st)]
+        for m, paper in PAPER["deflection_by_trolley_mass_mm"].items():
+            print(f"  trolley {m / 1e3:.0f} t: paper {paper} mm, ours {tr[m]:.2f} mm, ratio {tr[m] / paper:.1f}")
+        ps, pi_ = _paper_trolley_line()
+        os_, oi = fit_line([10, 20, 30], [tr[m] for m in (10e3, 20e3, 30e3)])
+        print(f"  line through 10/20/30 t: paper {ps:.4f} mm/t + {pi_:.3f} mm; ours {os_:.4f} mm/t + {oi:.3f} mm; "
+              f"slope ratio {os_ / ps:.2f}, intercept ratio {oi / pi_:.2f}")
+        dm = studies[("damping", st)]
+        dd = studies[("damping_paper_doubled", st)]
+        print(f"  xi 0.001 / 0.007: paper 3.8 / 3.55 mm (ratio {3.8 / 3.55:.4f}); ours {dm[0.001]:.3f} / "
+              f"{dm[0.007]:.3f} mm (ratio {dm[0.001] / dm[0.007]:.4f}); with the paper's doubled damping "
+              f"{dd[0.001]:.3f} / {dd[0.007]:.3f} mm (ratio {dd[0.001] / dd[0.007]:.4f})")
+        s44 = studies[("sec4.4", st)]
+        print(f"  §4.4 (m_c = m_p = 2000 kg, k_d = 1e7): paper linear/nonlinear 10.1 / 10.7 mm, ours "
+              f"{s44['linear_mm']:.3f} / {s44['nonlinear_mm']:.3f} mm (static {s44['static_mm']:.3f} mm); cabin paper "
+              f"5.1 / 5.5 mm, ours {s44['cabin_linear_mm']:.3f} / {s44['cabin_nonlinear_mm']:.3f} mm")
+        kd7 = studies[("cabin_kd1e7", st)]
+        print(f"  k_d = 1e7 (Table 1 otherwise): cabin displacement paper 7.7 mm, ours {kd7['displacement_mm']:.2f} mm;"
+              f" spring stretch paper 5.2 mm, ours {kd7['relative_mm']:.3f} mm (static stretch "
+              f"{kd7['static_stretch_mm']:.3f} mm)")
+    zeta_d7 = p.cabin_damping / (2 * math.sqrt(1e7 * p.cabin_mass))
+    step_peak = (1 + math.exp(-math.pi * zeta_d7 / math.sqrt(1 - zeta_d7**2))) * p.cabin_mass * p.gravity / 1e7
+    print(f"  paper's own eq. (15) in e = z_d - w_d: m_d e'' + c_d e' + k_d e = m_d g whatever the beam does; from the "
+          f"zero start e peaks at {1e3 * step_peak:.3f} mm for k_d = 1e7 (zeta_d = {zeta_d7:.4f}); no step response of "
+          f"a damped oscillator exceeds 2 m_d g/k_d = {2e3 * p.cabin_mass * p.gravity / 1e7:.3f} mm")
+    print(f"  swing-load nonlinearity on the nominal move: max |M_p l (sin th th'' + cos th th'^2)| / (M_t g) = "
+          f"{pendulum_load_ratio(p):.2e}")
+
+
+def _print_hypotheses(s: dict) -> None:
+    """The candidate misprints behind the paper's 3.7-3.9 mm."""
+    ps, pi_ = _paper_trolley_line()
+    print("\n-- candidate explanations of the paper's 3.7-3.9 mm (static midspan deflection each gives) --")
+    lo, hi = 3.7, 3.9
+    print(f"  {'hypothesis':58s} {'static':>8s}  factor to 3.9..3.7 | {'zero-start peak, 1.2 m/s':>24s}  factor")
+    for name, val, zero in hypotheses():
+        z = f"{zero:8.3f} mm  {zero / hi:6.2f} .. {zero / lo:6.2f}" if zero is not None else "       -"
+        print(f"  {name:58s} {val:8.3f} mm  {val / hi:6.2f} .. {val / lo:6.2f} | {z}")
+    print(f"  single stiffness (or load) factor that fits 10/20/30 t: slope {s['per_tonne_trolley_mm'] / ps:.2f}; "
+          f"intercept (payload + cabin, static) "
+          f"{(s['modal_N5_mm'] - 20 * s['per_tonne_trolley_mm']) / pi_:.2f}; cabin share of the intercept: ours "
+          f"{s['cabin_mm'] / (s['modal_N5_mm'] - 20 * s['per_tonne_trolley_mm']):.3f}")
+    pay_only = (s["modal_N5_mm"] - 20 * s["per_tonne_trolley_mm"] - s["cabin_mm"])
+    print(f"  if only m_c, m_p were scaled by 1/{s['per_tonne_trolley_mm'] / ps:.1f} (a mass-unit slip), the intercept "
+          f"would be {pay_only / (s['per_tonne_trolley_mm'] / ps) + s['cabin_mm']:.3f} mm, not the paper's {pi_:.3f} mm")
+
+
+def _print_reconstruction() -> None:
+    """The reconstruction (I = 0.128 m^4, no cabin weight, 2 xi, zero start)."""
+    print("\n-- reconstruction: I = 0.128 m^4, no cabin on the beam, damping 2 xi (the paper's), all-zero start --")
+    rec = reconstruction()
+    for st in ("zero", "static"):
+        sp_, tr, dm = rec[("speed", st)], rec[("trolley", st)], rec[("damping", st)]
+        print(f"  {st:6s} start: v 0.4/0.8/1.2: " + " / ".join(f"{sp_[v]:.3f}" for v in (0.4, 0.8, 1.2))
+              + " mm (paper 3.7 / 3.8 / 3.9); trolley 10/20/30 t: "
+              + " / ".join(f"{tr[m]:.3f}" for m in (10e3, 20e3, 30e3)) + " mm (paper 2.7 / 3.6 / 4.4); xi 0.001/0.007: "
+              + f"{dm[0.001]:.3f} / {dm[0.007]:.3f} mm (paper 3.8 / 3.55)")
+    print(f"  the same I for §4.4 (m_c = m_p = 2000 kg, k_d = 1e7, with its cabin): {rec['sec4.4_zero_mm']:.3f} mm from "
+          f"the zero start, {rec['sec4.4_static_mm']:.3f} mm static (paper 10.1 / 10.7 mm)")
+
+
+def _print_swing(p: CraneParams) -> None:
+    """Swing angles (the units slip) and the swing period."""
+    print("\n== Swing angles (static start, dt = 1 ms) ==")
+    for v in (0.4, 0.8, 1.2):
+        a = swing_amplitudes(v, p)
+        pa, pd = PAPER["swing_rad"][v]
+        print(f"  v = {v}: accel ours {a['accel']:.5f} rad ({math.degrees(a['accel']):.3f} deg), paper '{pa} rad' -> "
+              f"{pa / 10:.3f} rad = {math.degrees(pa / 10):.3f} deg; decel ours {a['decel']:.5f} rad "
+              f"({math.degrees(a['decel']):.3f} deg), paper '{pd} rad' -> {pd / 10:.3f} rad = "
+              f"{math.degrees(pd / 10):.3f} deg")
+        print(f"          paper/ours: accel {pa / a['accel']:.2f}, decel {pd / a['decel']:.2f}; 2 atan(a/g) = "
+              f"{2 * a['quasi_static']:.5f} rad; cruise residual ours {a['cruise']:.5f} rad (theory "
+              f"{a['residual_after_ramp']:.5f}); after the stop {a['after']:.5f} rad")
+    a12 = swing_amplitudes(1.2, p)
+    print(f"  paper's degrees at 1.2 m/s: 2.75 / 3.15 deg; ours {math.degrees(a12['accel']):.3f} / "
+          f"{math.degrees(a12['decel']):.3f} deg; 2.75 deg = {math.radians(2.75):.4f} rad, 3.15 deg = "
+          f"{math.radians(3.15):.4f} rad")
+
+    print("\n== Swing period ==")
+    per = swing_periods(p)
+    print(f"  formula {per['formula']:.4f} s; cruise phase of the 1.2 m/s move {per['cruise_phase']:.4f} s; free swing "
+          f"0.05 rad {per['free_0.05rad']:.4f} s (large-amplitude theory {per['free_0.05rad_theory']:.4f} s)")
+
+
+def _print_start_conditions(p: CraneParams) -> None:
+    """The static start against the paper's all-zero start."""
+    print("\n== Static start against the paper's all-zero start (nominal 1.2 m/s move) ==")
+    for st in ("static", "zero"):
+        r = run(p, 1.2, st)
+        ca = np.abs(r.cabin_acceleration)
+        print(f"  {st:6s}: peak midspan {1e3 * r.midspan_deflection.max():.3f} mm at t = "
+              f"{r.t[np.argmax(r.midspan_deflection)]:.2f} s; peak |cabin accel| {ca.max():.4f} m/s^2 "
+              f"(after 1 s: {ca[r.t >= 1].max():.4f}, after 5 s: {ca[r.t >= 5].max():.4f}); peak spring stretch "
+              f"{1e3 * r.cabin_relative_displacement.max():.4f} mm")
+
+
+def _print_damping(p: CraneParams) -> None:
+    """The damping ratio a bare beam mode decays with, ours against the paper's."""
+    print("\n== Damping: bare beam modes released from rest (Newmark kernel, dt = 0.2 ms) ==")
+    for mode in (1, 2, 3):
+        for xi in (0.001, 0.02):
+            b = bare_mode_decay(mode, xi)
+            print(f"  mode {mode}, xi = {xi}: measured zeta {b['zeta']:.6f} (ratio to xi {b['zeta'] / xi:.4f}) over "
+                  f"{b['peaks']} peaks; model C_i/(2 sqrt(K_i M_i)) = {b['model_ratio']:.6f}")
+    pdmp = paper_damping_ratio(p)
+    print(f"  paper: eq. (13) gives zeta = {pdmp['eq13_ratio']:.4f}, Appendix 4 xi omega gives "
+          f"{pdmp['appendix_ratio']:.4f}, for a stated xi = {pdmp['stated']}; eq. (11) read as a modal "
+          f"coefficient: {pdmp['eq11_ratio_if_read_as_modal']:.2e}")
+
+
+def _print_integrators(p: CraneParams) -> None:
+    """Newmark's stability and the paper's staggered scheme (§3)."""
+    print("\n== Integrators ==")
+    for g_, b_ in ((0.5, 0.25), (0.6, 0.275), (0.9, 0.35)):
+        ok_paper = b_ >= 0.25 * (0.5 + g_) - 1e-12
+        ok_true = b_ >= 0.25 * (0.5 + g_) ** 2 - 1e-12
+        rho = [newmark_sdof_spectral_radius(w, g_, b_) for w in (1.0, 10.0, 100.0)]
+        print(f"  gamma {g_}, beta {b_}: paper's eq.(18) says stable: {ok_paper}; beta >= (gamma+1/2)^2/4: {ok_true}; "
+              f"2 beta >= gamma: {2 * b_ >= g_}; spectral radius at omega dt = 1, 10, 100: "
+              + ", ".join(f"{x:.4f}" for x in rho))
+    print(f"  linear acceleration (beta = 1/6) is stable only for omega dt <= 2 sqrt(3) = {2 * math.sqrt(3):.3f}: "
+          f"dt <= {1e3 * 2 * math.sqrt(3) / p.modal_frequencies[-1]:.2f} ms for mode 5, "
+          f"{1e3 * 2 * math.sqrt(3) / math.sqrt(1e10 / p.cabin_mass):.2f} ms for the k_d = 1e10 cabin")
+    print("  paper's staggered one-pass scheme (§3) on its linearised beam+cabin system (eqs. 13, 15, A.1; trolley and")
+    print("  payload parked at midspan, N = 5).  rho: spectral radius of a step (> 1 unstable); growth: largest")
+    print("  growth rate; zeta_1: damping ratio of the fundamental (exact value in brackets)")
+    for kd in (1e7, 1e8, 1e9, 1e10):
+        for dt in (1e-2, 1e-3, 1e-4):
+            a = staggered_analysis(kd, dt)
+            b = staggered_analysis(kd, dt, staggered=False)
+            print(f"    k_d {kd:.0e}, dt {dt:g}: staggered rho {a['rho']:.5f}, growth {a['max_growth_per_s']:+.3f} 1/s"
+                  f" (at {a['growth_frequency']:.0f} rad/s), zeta_1 {a['zeta_1_scheme']:.5f} "
+                  f"[{a['zeta_1_exact']:.5f}], omega_1 {a['omega_1_scheme']:.3f} [{a['omega_1']:.3f}] | monolithic "
+                  f"rho {b['rho']:.5f}, zeta_1 {b['zeta_1_scheme']:.5f}")
+
+
+def _print_equation_effects() -> None:
+    """Each of the paper's equation errors (scipy integrations)."""
+    print("\n== Each of the paper's equation errors on the nominal move (N = 3, scipy DOP853, rtol 1e-7) ==")
+    print("  columns: peak midspan [mm]; after t = 1 s: peak |cabin accel| [m/s^2], peak |stretch - static| [mm]")
+    for st in ("static", "zero"):
+        print(f"  start: {st}, k_d = 1e8")
+        for name, (w, ca, st_) in paper_equation_effects(3, 1e8, st, include_ours_scipy=(st == "static")).items():
+            print(f"    {name:38s} {w:9.4f}   {ca:9.5f}   {st_:9.6f}")
+        print(f"  start: {st}, k_d = 1e7 (the paper's beam does not depend on k_d: see the k_d = 1e8 rows)")
+        for name, (w, ca, st_) in paper_equation_effects(3, 1e7, st, False, paper=False).items():
+            print(f"    {name:38s} {w:9.4f}   {ca:9.5f}   {st_:9.6f}")
 
 
 def main(argv=None) -> int:
@@ -523,167 +500,17 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="skip the scipy integrations of the paper's equations")
     args = ap.parse_args(argv)
     p = TABLE1
-    pr = print
-
-    pr("== Table 1, derived ==")
-    pr(f"m_b = rho A = {p.beam_mass_per_length:.2f} kg/m; girder mass {p.beam_mass:.0f} kg; "
-       f"modal mass m_b l_b/2 = {p.modal_mass:.1f} kg; EI = {p.bending_stiffness:.4e} N m^2")
-    pr("omega_i [rad/s] =", np.round(p.modal_frequencies, 3), " f_1 =", _fmt(p.modal_frequencies[0] / 2 / math.pi),
-       "Hz")
-    pr(f"cabin on a rigid beam: sqrt(k_d/m_d) = {p.cabin_frequency:.1f} rad/s; zeta_d = c_d/(2 sqrt(k_d m_d)) = "
-       f"{p.cabin_damping / (2 * math.sqrt(p.cabin_stiffness * p.cabin_mass)):.4f}")
-    pr(f"swing period 2 pi sqrt(l_p/g) = {p.swing_period:.4f} s")
-    mt = p.girder_trolley_mass + p.girder_payload_mass
-    pr(f"modal stiffness K_1 = EI (pi/l_b)^4 l_b/2 = {p.modal_stiffness[0]:.4e} N/m; the spurious stiffness "
-       f"of eq. (13)'s x_c' term, M_t v_c pi/l_b at 1.2 m/s = {mt * 1.2 * math.pi / p.beam_length:.4e} N/m "
-       f"({mt * 1.2 * math.pi / p.beam_length / p.modal_stiffness[0]:.2e} K_1)")
-
-    pr("\n== Static midspan deflection Table 1 implies (trolley + payload at midspan) ==")
-    s = static_numbers(p)
-    pr(f"half of trolley+payload, P = {s['P_half_N']:.0f} N: P l^3/48EI = {s['half_load_mm']:.2f} mm "
-       f"(full loads: {s['full_load_mm']:.2f} mm)")
-    pr(f"cabin m_d g at x_d = 5 m adds {s['cabin_mm']:.3f} mm at midspan; half loads + cabin = "
-       f"{s['half_plus_cabin_mm']:.2f} mm")
-    pr(f"modal model N = 5: {s['modal_N5_mm']:.2f} mm with cabin, {s['modal_N5_no_cabin_mm']:.2f} mm without "
-       f"(N = 1: {s['modal_N1_no_cabin_mm']:.2f} mm)")
-    pr(f"beam self-weight alone (5 m_b g l^4 / 384 EI, not part of the model's deflection): "
-       f"{s['self_weight_mm']:.2f} mm")
-    pr(f"slope: {s['per_tonne_trolley_mm']:.4f} mm per tonne of trolley mass (load share 0.5)")
-
-    pr("\n== Reported deflections against ours (peak midspan, mm) ==")
-    studies = deflection_studies()
-    for st in ("static", "zero"):
-        pr(f"-- start: {st}")
-        sp_ = studies[("speed", st)]
-        for v, paper in PAPER["deflection_by_speed_mm"].items():
-            pr(f"  v = {v} m/s: paper {paper} mm, ours {sp_[v]:.2f} mm, ratio ours/paper {sp_[v] / paper:.1f}")
-        tr = studies[("trolley", st)]
-        for m, paper in PAPER["deflection_by_trolley_mass_mm"].items():
-            pr(f"  trolley {m / 1e3:.0f} t: paper {paper} mm, ours {tr[m]:.2f} mm, ratio {tr[m] / paper:.1f}")
-        ps, pi_ = fit_line([10, 20, 30], list(PAPER["deflection_by_trolley_mass_mm"].values()))
-        os_, oi = fit_line([10, 20, 30], [tr[m] for m in (10e3, 20e3, 30e3)])
-        pr(f"  line through 10/20/30 t: paper {ps:.4f} mm/t + {pi_:.3f} mm; ours {os_:.4f} mm/t + {oi:.3f} mm; "
-           f"slope ratio {os_ / ps:.2f}, intercept ratio {oi / pi_:.2f}")
-        dm = studies[("damping", st)]
-        dd = studies[("damping_paper_doubled", st)]
-        pr(f"  xi 0.001 / 0.007: paper 3.8 / 3.55 mm (ratio {3.8 / 3.55:.4f}); ours {dm[0.001]:.3f} / "
-           f"{dm[0.007]:.3f} mm (ratio {dm[0.001] / dm[0.007]:.4f}); with the paper's doubled damping "
-           f"{dd[0.001]:.3f} / {dd[0.007]:.3f} mm (ratio {dd[0.001] / dd[0.007]:.4f})")
-        s44 = studies[("sec4.4", st)]
-        pr(f"  §4.4 (m_c = m_p = 2000 kg, k_d = 1e7): paper linear/nonlinear 10.1 / 10.7 mm, ours "
-           f"{s44['linear_mm']:.3f} / {s44['nonlinear_mm']:.3f} mm (static {s44['static_mm']:.3f} mm); cabin paper "
-           f"5.1 / 5.5 mm, ours {s44['cabin_linear_mm']:.3f} / {s44['cabin_nonlinear_mm']:.3f} mm")
-        kd7 = studies[("cabin_kd1e7", st)]
-        pr(f"  k_d = 1e7 (Table 1 otherwise): cabin displacement paper 7.7 mm, ours {kd7['displacement_mm']:.2f} mm;"
-           f" spring stretch paper 5.2 mm, ours {kd7['relative_mm']:.3f} mm (static stretch "
-           f"{kd7['static_stretch_mm']:.3f} mm)")
-    zeta_d7 = p.cabin_damping / (2 * math.sqrt(1e7 * p.cabin_mass))
-    step_peak = (1 + math.exp(-math.pi * zeta_d7 / math.sqrt(1 - zeta_d7**2))) * p.cabin_mass * p.gravity / 1e7
-    pr(f"  paper's own eq. (15) in e = z_d - w_d: m_d e'' + c_d e' + k_d e = m_d g whatever the beam does; from the "
-       f"zero start e peaks at {1e3 * step_peak:.3f} mm for k_d = 1e7 (zeta_d = {zeta_d7:.4f}); no step response of "
-       f"a damped oscillator exceeds 2 m_d g/k_d = {2e3 * p.cabin_mass * p.gravity / 1e7:.3f} mm")
-    pr(f"  swing-load nonlinearity on the nominal move: max |M_p l (sin th th'' + cos th th'^2)| / (M_t g) = "
-       f"{pendulum_load_ratio(p):.2e}")
-
-    pr("\n-- candidate explanations of the paper's 3.7-3.9 mm (static midspan deflection each gives) --")
-    lo, hi = 3.7, 3.9
-    pr(f"  {'hypothesis':58s} {'static':>8s}  factor to 3.9..3.7 | {'zero-start peak, 1.2 m/s':>24s}  factor")
-    for name, val, zero in hypotheses():
-        z = f"{zero:8.3f} mm  {zero / hi:6.2f} .. {zero / lo:6.2f}" if zero is not None else "       -"
-        pr(f"  {name:58s} {val:8.3f} mm  {val / hi:6.2f} .. {val / lo:6.2f} | {z}")
-    pr(f"  single stiffness (or load) factor that fits 10/20/30 t: slope {s['per_tonne_trolley_mm'] / ps:.2f}; "
-       f"intercept (payload + cabin, static) "
-       f"{(s['modal_N5_mm'] - 20 * s['per_tonne_trolley_mm']) / pi_:.2f}; cabin share of the intercept: ours "
-       f"{s['cabin_mm'] / (s['modal_N5_mm'] - 20 * s['per_tonne_trolley_mm']):.3f}")
-    pay_only = (s["modal_N5_mm"] - 20 * s["per_tonne_trolley_mm"] - s["cabin_mm"])
-    pr(f"  if only m_c, m_p were scaled by 1/{s['per_tonne_trolley_mm'] / ps:.1f} (a mass-unit slip), the intercept "
-       f"would be {pay_only / (s['per_tonne_trolley_mm'] / ps) + s['cabin_mm']:.3f} mm, not the paper's {pi_:.3f} mm")
-
-    pr("\n-- reconstruction: I = 0.128 m^4, no cabin on the beam, damping 2 xi (the paper's), all-zero start --")
-    rec = reconstruction()
-    for st in ("zero", "static"):
-        sp_, tr, dm = rec[("speed", st)], rec[("trolley", st)], rec[("damping", st)]
-        pr(f"  {st:6s} start: v 0.4/0.8/1.2: " + " / ".join(f"{sp_[v]:.3f}" for v in (0.4, 0.8, 1.2))
-           + " mm (paper 3.7 / 3.8 / 3.9); trolley 10/20/30 t: "
-           + " / ".join(f"{tr[m]:.3f}" for m in (10e3, 20e3, 30e3)) + " mm (paper 2.7 / 3.6 / 4.4); xi 0.001/0.007: "
-           + f"{dm[0.001]:.3f} / {dm[0.007]:.3f} mm (paper 3.8 / 3.55)")
-    pr(f"  the same I for §4.4 (m_c = m_p = 2000 kg, k_d = 1e7, with its cabin): {rec['sec4.4_zero_mm']:.3f} mm from "
-       f"the zero start, {rec['sec4.4_static_mm']:.3f} mm static (paper 10.1 / 10.7 mm)")
-
-    pr("\n== Swing angles (static start, dt = 1 ms) ==")
-    for v in (0.4, 0.8, 1.2):
-        a = swing_amplitudes(v, p)
-        pa, pd = PAPER["swing_rad"][v]
-        pr(f"  v = {v}: accel ours {a['accel']:.5f} rad ({math.degrees(a['accel']):.3f} deg), paper '{pa} rad' -> "
-           f"{pa / 10:.3f} rad = {math.degrees(pa / 10):.3f} deg; decel ours {a['decel']:.5f} rad "
-           f"({math.degrees(a['decel']):.3f} deg), paper '{pd} rad' -> {pd / 10:.3f} rad = "
-           f"{math.degrees(pd / 10):.3f} deg")
-        pr(f"          paper/ours: accel {pa / a['accel']:.2f}, decel {pd / a['decel']:.2f}; 2 atan(a/g) = "
-           f"{2 * a['quasi_static']:.5f} rad; cruise residual ours {a['cruise']:.5f} rad (theory "
-           f"{a['residual_after_ramp']:.5f}); after the stop {a['after']:.5f} rad")
-    a12 = swing_amplitudes(1.2, p)
-    pr(f"  paper's degrees at 1.2 m/s: 2.75 / 3.15 deg; ours {math.degrees(a12['accel']):.3f} / "
-       f"{math.degrees(a12['decel']):.3f} deg; 2.75 deg = {math.radians(2.75):.4f} rad, 3.15 deg = "
-       f"{math.radians(3.15):.4f} rad")
-
-    pr("\n== Swing period ==")
-    per = swing_periods(p)
-    pr(f"  formula {per['formula']:.4f} s; cruise phase of the 1.2 m/s move {per['cruise_phase']:.4f} s; free swing "
-       f"0.05 rad {per['free_0.05rad']:.4f} s (large-amplitude theory {per['free_0.05rad_theory']:.4f} s)")
-
-    pr("\n== Static start against the paper's all-zero start (nominal 1.2 m/s move) ==")
-    for st in ("static", "zero"):
-        r = run(p, 1.2, st)
-        ca = np.abs(r.cabin_acceleration)
-        pr(f"  {st:6s}: peak midspan {1e3 * r.midspan_deflection.max():.3f} mm at t = "
-           f"{r.t[np.argmax(r.midspan_deflection)]:.2f} s; peak |cabin accel| {ca.max():.4f} m/s^2 "
-           f"(after 1 s: {ca[r.t >= 1].max():.4f}, after 5 s: {ca[r.t >= 5].max():.4f}); peak spring stretch "
-           f"{1e3 * r.cabin_relative_displacement.max():.4f} mm")
-
-    pr("\n== Damping: bare beam modes released from rest (Newmark kernel, dt = 0.2 ms) ==")
-    for mode in (1, 2, 3):
-        for xi in (0.001, 0.02):
-            b = bare_mode_decay(mode, xi)
-            pr(f"  mode {mode}, xi = {xi}: measured zeta {b['zeta']:.6f} (ratio to xi {b['zeta'] / xi:.4f}) over "
-               f"{b['peaks']} peaks; model C_i/(2 sqrt(K_i M_i)) = {b['model_ratio']:.6f}")
-    pdmp = paper_damping_ratio(p)
-    pr(f"  paper: eq. (13) gives zeta = {pdmp['eq13_ratio']:.4f}, Appendix 4 xi omega gives "
-       f"{pdmp['appendix_ratio']:.4f}, for a stated xi = {pdmp['stated']}; eq. (11) read as a modal "
-       f"coefficient: {pdmp['eq11_ratio_if_read_as_modal']:.2e}")
-
-    pr("\n== Integrators ==")
-    for g_, b_ in ((0.5, 0.25), (0.6, 0.275), (0.9, 0.35)):
-        ok_paper = b_ >= 0.25 * (0.5 + g_) - 1e-12
-        ok_true = b_ >= 0.25 * (0.5 + g_) ** 2 - 1e-12
-        rho = [newmark_sdof_spectral_radius(w, g_, b_) for w in (1.0, 10.0, 100.0)]
-        pr(f"  gamma {g_}, beta {b_}: paper's eq.(18) says stable: {ok_paper}; beta >= (gamma+1/2)^2/4: {ok_true}; "
-           f"2 beta >= gamma: {2 * b_ >= g_}; spectral radius at omega dt = 1, 10, 100: "
-           + ", ".join(f"{x:.4f}" for x in rho))
-    pr(f"  linear acceleration (beta = 1/6) is stable only for omega dt <= 2 sqrt(3) = {2 * math.sqrt(3):.3f}: "
-       f"dt <= {1e3 * 2 * math.sqrt(3) / p.modal_frequencies[-1]:.2f} ms for mode 5, "
-       f"{1e3 * 2 * math.sqrt(3) / math.sqrt(1e10 / p.cabin_mass):.2f} ms for the k_d = 1e10 cabin")
-    pr("  paper's staggered one-pass scheme (§3) on its linearised beam+cabin system (eqs. 13, 15, A.1; trolley and")
-    pr("  payload parked at midspan, N = 5).  rho: spectral radius of a step (> 1 unstable); growth: largest")
-    pr("  growth rate; zeta_1: damping ratio of the fundamental (exact value in brackets)")
-    for kd in (1e7, 1e8, 1e9, 1e10):
-        for dt in (1e-2, 1e-3, 1e-4):
-            a = staggered_analysis(kd, dt)
-            b = staggered_analysis(kd, dt, staggered=False)
-            pr(f"    k_d {kd:.0e}, dt {dt:g}: staggered rho {a['rho']:.5f}, growth {a['max_growth_per_s']:+.3f} 1/s"
-               f" (at {a['growth_frequency']:.0f} rad/s), zeta_1 {a['zeta_1_scheme']:.5f} "
-               f"[{a['zeta_1_exact']:.5f}], omega_1 {a['omega_1_scheme']:.3f} [{a['omega_1']:.3f}] | monolithic "
-               f"rho {b['rho']:.5f}, zeta_1 {b['zeta_1_scheme']:.5f}")
-
+    _print_table1(p)
+    s = _print_statics(p)
+    _print_deflections(p)
+    _print_hypotheses(s)
+    _print_reconstruction()
+    _print_swing(p)
+    _print_start_conditions(p)
+    _print_damping(p)
+    _print_integrators(p)
     if not args.quick:
-        pr("\n== Each of the paper's equation errors on the nominal move (N = 3, scipy DOP853, rtol 1e-7) ==")
-        pr("  columns: peak midspan [mm]; after t = 1 s: peak |cabin accel| [m/s^2], peak |stretch - static| [mm]")
-        for st in ("static", "zero"):
-            pr(f"  start: {st}, k_d = 1e8")
-            for name, (w, ca, st_) in paper_equation_effects(3, 1e8, st, include_ours_scipy=(st == "static")).items():
-                pr(f"    {name:38s} {w:9.4f}   {ca:9.5f}   {st_:9.6f}")
-            pr(f"  start: {st}, k_d = 1e7 (the paper's beam does not depend on k_d: see the k_d = 1e8 rows)")
-            for name, (w, ca, st_) in paper_equation_effects(3, 1e7, st, False, paper=False).items():
-                pr(f"    {name:38s} {w:9.4f}   {ca:9.5f}   {st_:9.6f}")
+        _print_equation_effects()
     return 0
 
 

@@ -1,0 +1,156 @@
+"""VecEnv wrappers of the training recipes (``vec_env_wrapper`` in ``agents/hyperparams/*.yml``, rl-zoo3 too):
+
+* :class:`FineFeatures`: appends :func:`agents.learning.features.fine_features` to the observation;
+* :class:`SettleReward`: a training-time reward term pricing distance and swing and paying for being settled.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from crane_env.envs.spec import OBS_SIZE, is_settled
+from crane_env.physics.checks import number, positive
+
+from .features import N_FINE_FEATURES, fine_feature_scales, fine_features
+
+__all__ = ["FineFeatures", "SettleReward"]
+
+
+class FineFeatures(VecEnvWrapper):
+    """Observation features for precision: appends :func:`~agents.learning.features.fine_features`' four
+    entries to the 9 raw ones (also to ``info["terminal_observation"]``).  ``load_policy`` applies the same
+    function to raw observations, so a policy trained with it still takes raw observations.
+
+    ``scales``: position_scale (0.25 m), speed_scale (0.1), offset_scale (0.02 m), offset_rate_scale (0.02 m/s).
+    """
+
+    def __init__(self, venv, **scales):
+        self.scales = fine_feature_scales(**scales)
+        if venv.observation_space.shape != (OBS_SIZE,):
+            raise ValueError(f"FineFeatures needs LadleCrane's {OBS_SIZE} raw observations, got shape "
+                             f"{venv.observation_space.shape}")
+        low = np.concatenate([venv.observation_space.low, -np.ones(N_FINE_FEATURES, np.float32)])
+        high = np.concatenate([venv.observation_space.high, np.ones(N_FINE_FEATURES, np.float32)])
+        super().__init__(venv, observation_space=spaces.Box(low, high, dtype=np.float32))
+
+    def reset(self):
+        return fine_features(self.venv.reset(), **self.scales)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        for info in infos:
+            if "terminal_observation" in info:
+                info["terminal_observation"] = fine_features(info["terminal_observation"], **self.scales)
+        return fine_features(obs, **self.scales), rewards, dones, infos
+
+
+class SettleReward(VecEnvWrapper):
+    """Training-time reward term: a price on distance to the target and on any swing, down to millimetres,
+    and a bonus while settled.  Per control step of length dt it adds
+
+        - dt * [ arrive_weight * (|e| / distance_scale + 1 - exp(-|e| / position_scale))
+                 + swing_weight * 2 (sqrt(1 + A / swing_scale) - 1) ]  +  dt * settle_bonus * [settled]
+
+    with e the trolley's distance to the target [m] and A = l_p sqrt((theta - theta_a)^2 + (theta' / omega)^2)
+    the amplitude of the payload's free swing [m]: its oscillation about the angle theta_a = -atan(a / g) at
+    which it would hang still under the trolley's current acceleration a (omega = sqrt(g / l_p)).  Once the
+    trolley stops, theta_a = 0 and A is the whole swing; during a constant acceleration the steady tilt is
+    not charged, only the oscillation on top of it, so a hard but clean (input-shaped) deceleration costs
+    nothing and a jerky one costs what it leaves swinging.
+
+    * The first term is a price on distance, paid every second: linear over the whole rail (so that every
+      state tells which way is better, and a policy that stays put, say pushing against the rail end where
+      nothing swings, pays most), plus a step of ``arrive_weight`` per second that falls to zero over the
+      last few ``position_scale`` (a sharp price on a centimetre position error).  Together they give the
+      time pressure that the env's ``time`` term gives only when episodes end on delivery.  The env's
+      ``progress`` term is a potential difference: it says which way to go but pays a slow move as much as
+      a fast one; its ``final_error`` is paid on the last step only, which a policy that does not see the
+      time cannot anticipate (the recipe sets ``final_error_weight`` to 0).
+    * The second prices swing: about ``swing_weight * A / swing_scale`` per second for swings below
+      ``swing_scale`` (2 mm of payload travel), growing as sqrt(A) above.  Its slope at zero keeps paying
+      for the last millimetres of a residual swing, where the env's own quadratic swing term
+      (``swing_weight * int theta^2 dt``) is worth next to nothing; growing without bound, it also keeps
+      large swings during the transfer expensive (a log price, tried first, made a 6-degree swing at cruise
+      almost as cheap as a 1-degree one).  It applies everywhere: a price that applied only near the target
+      taught the policy to keep away from a target it could not yet reach calmly.
+    * The third pays ``settle_bonus`` per second while the crane is settled at the target: the env's delivery
+      test (:func:`crane_env.envs.spec.is_settled`) with ``settle_tolerance`` (default 0.02 m, m/s) for
+      positions and speeds, every step rather than once.  Without it the policies crept up on the target:
+      the dense prices alone make a slow exponential approach nearly as good as a quick stop.
+
+    * ``swing_speed_scale`` (default None: the swing is priced at every speed) limits the swing price to a
+      trolley at (or near) rest: it is multiplied by exp(-|v| / swing_speed_scale).  For a residual policy
+      on a time-optimal feed-forward (:mod:`agents.learning.residual_policy`), whose bang-coast-bang ramps swing
+      the payload freely between their pulses on purpose, a price at every speed makes a slower, gentler move
+      as good as the fast one; a stopped trolley still pays for what the evaluation measures, the swing left
+      after the stop, wherever it stops (a price gated on the distance to the target instead taught the policy
+      to stop short of the target, where its swing was free).
+
+    Everything is read from ``info`` (dt from ``info["time"]``), so it wraps any LadleCrane VecEnv (Dummy,
+    Subproc, batched with full infos) and works in rl-zoo3 as ``vec_env_wrapper``.  The term is reported as
+    ``info["reward_settle"]`` and added to the Monitor's episode return (``info["episode"]["r"]``), so that
+    ``ep_rew_mean`` and the evaluation that keeps the best model see the reward that is optimised.  The
+    dynamics are untouched.
+    """
+
+    def __init__(self, venv, arrive_weight: float = 1.0, swing_weight: float = 0.1,
+                 distance_scale: float = 2.0, position_scale: float = 0.2, swing_scale: float = 0.002,
+                 settle_bonus: float = 2.0, settle_tolerance: float = 0.02, gravity: float = 9.81,
+                 swing_speed_scale: float | None = None):
+        super().__init__(venv)
+        owner = "SettleReward"
+        self.swing_speed_scale = (None if swing_speed_scale is None
+                                  else positive(owner, "swing_speed_scale", swing_speed_scale, unit="m/s"))
+        self.arrive_weight = number(owner, "arrive_weight", arrive_weight, low=0.0)
+        self.swing_weight = number(owner, "swing_weight", swing_weight, low=0.0)
+        self.settle_bonus = number(owner, "settle_bonus", settle_bonus, low=0.0)
+        self.distance_scale = positive(owner, "distance_scale", distance_scale, unit="m")
+        self.position_scale = positive(owner, "position_scale", position_scale, unit="m")
+        self.swing_scale = positive(owner, "swing_scale", swing_scale, unit="m")
+        self.settle_tolerance = positive(owner, "settle_tolerance", settle_tolerance)
+        self.gravity = positive(owner, "gravity", gravity, unit="m/s^2")
+        self._prev_time = np.zeros(self.num_envs)
+        self._episode_sum = np.zeros(self.num_envs)
+
+    def term(self, info: dict, dt: float) -> float:
+        """The reward term for one step of length ``dt`` that ended in the state described by ``info``."""
+        lp = info["rope_length"]
+        th, thd = info["swing_angle"], info["swing_rate"]
+        th_a = -math.atan(info["trolley_acceleration"] / self.gravity)
+        amp = lp * math.hypot(th - th_a, thd * math.sqrt(lp / self.gravity))
+        error = info["target"] - info["trolley_position"]
+        err = abs(error)
+        tol = self.settle_tolerance
+        settled = bool(is_settled(error, info["trolley_velocity"], lp, th, thd, tol, tol))
+        gate = (1.0 if self.swing_speed_scale is None
+                else math.exp(-abs(info["trolley_velocity"]) / self.swing_speed_scale))
+        return dt * (self.settle_bonus * settled
+                     - self.arrive_weight * (err / self.distance_scale + 1.0 - math.exp(-err / self.position_scale))
+                     - gate * self.swing_weight * 2.0 * (math.sqrt(1.0 + amp / self.swing_scale) - 1.0))
+
+    def reset(self):
+        self._prev_time[:] = 0.0
+        self._episode_sum[:] = 0.0
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        rewards = np.array(rewards, dtype=np.float64)
+        for i, info in enumerate(infos):
+            t = info["time"]
+            term = self.term(info, t - self._prev_time[i])
+            info["reward_settle"] = term
+            rewards[i] += term
+            self._episode_sum[i] += term
+            self._prev_time[i] = t
+            if dones[i]:
+                # Monitor (inside) recorded the env's return; report the return that is optimised.
+                if "episode" in info:
+                    info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._episode_sum[i])
+                self._prev_time[i] = 0.0
+                self._episode_sum[i] = 0.0
+        return obs, rewards.astype(np.float32), dones, infos

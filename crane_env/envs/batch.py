@@ -1,0 +1,157 @@
+"""``CraneBatch``: the kernel arrays of B cranes that share one :class:`~crane_env.envs.config.EnvConfig` (the
+rows of :mod:`crane_env.envs.kernel`), how both envs step them and read a crane's physical state."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..physics.params import packed_size
+from .config import EnvConfig
+from .kernel import (
+    C_BETA,
+    C_DT,
+    C_GAMMA,
+    C_MAXITER,
+    C_NSUB,
+    C_TOL,
+    CONTROL,
+    EP_DELIVERED,
+    EP_STEP,
+    EPISODE,
+    F_STATUS,
+    F_TERMINATED,
+    F_TRUNCATED,
+    FLAGS,
+    OUT,
+    SET_AMAX,
+    SET_MAX_STEPS,
+    SET_OBS_OFFSET,
+    SET_OBS_SCALE,
+    SET_POS_TOL,
+    SET_RAIL_HI,
+    SET_RAIL_LO,
+    SET_TERMINATE,
+    SET_VEL_TOL,
+    SET_VMAX,
+    SETTINGS,
+    STATE,
+    STATUS_OK,
+    S_A,
+    S_T,
+    S_V,
+    S_X,
+    env_step_serial,
+    failure_name,
+    state_size,
+    work_array,
+)
+from .spec import OBS_SIZE, observation_scaling
+
+__all__ = ["CraneBatch", "control_row", "settings_row"]
+
+#: Newmark's average-acceleration rule.
+NEWMARK_BETA, NEWMARK_GAMMA = 0.25, 0.5
+
+
+def settings_row(config: EnvConfig) -> np.ndarray:
+    """The kernel's fixed per-env settings (``kernel.SETTINGS``) of an env with this configuration."""
+    row = np.zeros(SETTINGS.size)
+    row[SET_AMAX] = config.max_acceleration
+    row[SET_VMAX] = config.max_speed
+    row[SET_RAIL_LO], row[SET_RAIL_HI] = config.rail_limits
+    row[SET_POS_TOL] = config.position_tolerance
+    row[SET_VEL_TOL] = config.velocity_tolerance
+    row[SET_MAX_STEPS] = config.max_episode_steps
+    row[SET_TERMINATE] = 1.0 if config.terminate_on_delivery else 0.0
+    offsets, scales = observation_scaling(config.params.beam_length, config.max_speed)
+    row[SET_OBS_OFFSET:SET_OBS_OFFSET + OBS_SIZE] = offsets
+    row[SET_OBS_SCALE:SET_OBS_SCALE + OBS_SIZE] = scales
+    return row
+
+
+def control_row(config: EnvConfig) -> np.ndarray:
+    """The kernel's integration settings (``kernel.CONTROL``)."""
+    row = np.zeros(CONTROL.size)
+    row[C_NSUB] = config.n_substeps
+    row[C_DT] = config.physics_dt
+    row[C_BETA] = NEWMARK_BETA
+    row[C_GAMMA] = NEWMARK_GAMMA
+    row[C_TOL] = config.newton_tol
+    row[C_MAXITER] = config.newton_max_iter
+    return row
+
+
+class CraneBatch:
+    """The kernel arrays of ``size`` cranes configured by ``config`` (see :mod:`crane_env.envs.kernel`): ``pk``,
+    ``state``, ``settings``, ``episode``, ``out``, ``obs``, ``flags``, ``work``, ``backup``, the commands ``cmd``
+    [m/s^2] and the shared ``ctrl`` and ``weights``.  Rows are put in place by :func:`crane_env.envs.resets.reset_row`."""
+
+    def __init__(self, config: EnvConfig, size: int):
+        n = config.params.n_modes
+        self.n_modes = n
+        self.pk = np.zeros((size, packed_size(n)))
+        self.state = np.zeros((size, state_size(n)))
+        self.settings = np.tile(settings_row(config), (size, 1))
+        self.episode = np.zeros((size, EPISODE.size))
+        self.ctrl = control_row(config)
+        self.weights = np.array(list(config.reward_weights.values()))
+        self.cmd = np.zeros(size)
+        self.obs = np.zeros((size, OBS_SIZE), dtype=np.float32)
+        self.out = np.zeros((size, OUT.size))
+        self.flags = np.zeros((size, FLAGS.size), dtype=np.int64)
+        self.work = work_array(size, n)
+        self.backup = np.zeros_like(self.state)
+        #: The arguments of kernel.env_step_serial / env_step_parallel, in order.
+        self.kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
+                            self.obs, self.out, self.flags, self.work, self.backup)
+
+    def step(self, kernel=env_step_serial) -> None:
+        """One control step of every crane at the commands in ``cmd``."""
+        kernel(*self.kernel_args)
+
+    # ---- reading the rows ------------------------------------------------------------------------------------
+    @property
+    def terminated(self) -> np.ndarray:
+        return self.flags[:, F_TERMINATED].astype(np.bool_)
+
+    @property
+    def truncated(self) -> np.ndarray:
+        """Truncated by the env's own ``episode_time_limit``."""
+        return self.flags[:, F_TRUNCATED].astype(np.bool_)
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Control steps of each crane's episode so far (float64 view)."""
+        return self.episode[:, EP_STEP]
+
+    @property
+    def delivered(self) -> np.ndarray:
+        return self.episode[:, EP_DELIVERED] > 0.5
+
+    def is_delivered(self, i: int) -> bool:
+        """Whether crane i's payload has been delivered in this episode (``delivered[i]``, cheaper for one)."""
+        return bool(self.episode[i, EP_DELIVERED] > 0.5)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Whether each crane's last step failed (Newton not converged / non-finite state)."""
+        return self.flags[:, F_STATUS] != STATUS_OK
+
+    def failure(self, i: int) -> str | None:
+        """The name of crane i's physics failure on its last step, None if it did not fail."""
+        status = int(self.flags[i, F_STATUS])
+        return None if status == STATUS_OK else failure_name(status)
+
+    def physical_state(self, i: int) -> dict[str, Any]:
+        """Crane i's generalised state in SI units: trolley kinematics, modal coordinates, swing angle, cabin
+        spring stretch, and their rates and accelerations."""
+        n = self.n_modes
+        m = n + 2
+        s = self.state[i]
+        y, dy, ddy = (s[STATE.array_offset(name, m):STATE.array_offset(name, m) + m] for name in STATE.arrays)
+        return {"time": s[S_T], "trolley_position": s[S_X], "trolley_velocity": s[S_V],
+                "trolley_acceleration": s[S_A], "modal_coordinates": y[:n].copy(), "modal_velocities": dy[:n].copy(),
+                "modal_accelerations": ddy[:n].copy(), "swing_angle": y[n], "swing_rate": dy[n],
+                "cabin_relative_displacement": y[n + 1]}
