@@ -32,11 +32,12 @@ from numba import njit
 import crane_env  # noqa: F401
 from crane_env import CraneParams, TrapezoidalProfile
 from crane_env.docblocks import update_readme_block
-from crane_env.envs import kernel, rewards
+from crane_env.envs import kernel, rewards, spec
 from crane_env.physics import equations as model
 from crane_env.physics import newmark
+from crane_env.physics import params as params_mod
 from crane_env.physics.simulate import simulate_kernel
-from crane_env.envs.vector_env import DEFAULT_PARALLEL_THRESHOLD, LadleCraneVectorEnv
+from crane_env.envs.vector_env import DEFAULT_PARALLEL_THRESHOLD, LadleCraneVectorEnv, select_threading_layer
 
 BATCHES = (1, 64, 1024, 4096)
 TARGET_STEPS_PER_S = 500_000
@@ -117,10 +118,9 @@ def bench_kernel_only(b, seconds, repeats, kern, clock=time.perf_counter):
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     cmds = rng.uniform(-1.0, 1.0, size=(64, b)) * env.max_acceleration
-    env._task[:, kernel.T_MAX_STEPS] = 1e12  # never truncate inside the timing
+    env._batch.settings[:, kernel.SET_MAX_STEPS] = 1e12  # never truncate inside the timing
     n = steps_for(b, seconds, 2e-6 if b > 8 else 2e-5)
-    args = (env._pk, env._state, None, env._task, env._ctrl, env._weights, env._obs, env._out, env._flags,
-            env._work, env._backup)
+    args = env._batch.kernel_args  # (pk, state, cmd, settings, ...): cmd is replaced by the sampled commands
 
     def run():
         for i in range(n):
@@ -132,7 +132,7 @@ def bench_kernel_only(b, seconds, repeats, kern, clock=time.perf_counter):
 
 
 def bench_reset_row(repeats):
-    """Cost of one sub-env autoreset (LadleCraneEnv.reset on the prototype + row copy)."""
+    """Cost of one sub-env autoreset (``_reset_rows``: draw_episode from the row's generator + reset_row)."""
     out = {}
     for env_id in ("LadleCrane-v0", "LadleCraneRandom-v0"):
         env = gym.make_vec(env_id, num_envs=256, vectorization_mode="vector_entry_point")
@@ -279,7 +279,13 @@ def count_operations():
     shim for the duration, then restored.  Counted: + - * / and negation on floating-point values, sin/cos,
     abs, comparisons.  Not counted: integer index arithmetic, and products of an integer loop index with pi
     (``(i + 1) * math.pi`` in the mode shapes: N products per mode evaluation that the compiler may hoist)."""
-    mods = (model, newmark, kernel, rewards)
+    env = crane_env.LadleCraneEnv()
+    env.reset(seed=0)
+    batch = env._batch
+    for _ in range(3):  # compiled, to a state in motion
+        batch.cmd[0] = 0.5 * env.max_acceleration
+        batch.step()
+    mods = (params_mod, model, newmark, spec, rewards, kernel)
     saved = []
     for mod in mods:
         for name, val in list(vars(mod).items()):
@@ -290,55 +296,47 @@ def count_operations():
             saved.append((mod, "math", mod.math))
             mod.math = _Math
     try:
-        env = crane_env.LadleCraneEnv()
-        env.reset(seed=0)
-        for _ in range(3):
-            env._cmd[0] = 0.5 * env.max_acceleration
-            kernel.env_step_serial(env._pk, env._state, env._cmd, env._task, env._ctrl, env._weights, env._obs,
-                                   env._out, env._flags, env._work, env._backup)
         n = env.params.n_modes
         m = n + 2
-        pk = _obj(env._pk[0])
-        s = env._state[0]
-        y, dy, ddy = _obj(s[4:4 + m]), _obj(s[4 + m:4 + 2 * m]), _obj(s[4 + 2 * m:4 + 3 * m])
+        pk = _obj(batch.pk[0])
+        s = batch.state[0]
+        y, dy, ddy = (_obj(c) for c in kernel._coordinates(s, m))
         work = _obj(np.zeros(model.work_size(n)))
         res, delta = _obj(np.zeros(m)), _obj(np.zeros(m))
         dt, beta, gamma = 0.02, 0.25, 0.5
         counts = {}
         _COUNT.clear()
-        model._residual_and_solve(pk, n, _F(s[1]), _F(s[2]), _F(0.25), y, dy, ddy, _F(gamma * dt),
+        x, v = s[kernel.S_X], s[kernel.S_V]
+        model._residual_and_solve(pk, n, _F(x), _F(v), _F(0.25), y, dy, ddy, _F(gamma * dt),
                                   _F(beta * dt * dt), work, res, delta)
         counts["residual_and_solve (one Newton iteration's residual + structured solve)"] = _Counter(_COUNT)
         by_iters = {}
         for target_iters in (2, 3):
             # pick a tolerance that stops after the wanted number of iterations
             for tol in (1e-4, 1e-6, 1e-8, 1e-10, 1e-12):
-                yy, dyy, ddyy = _obj(s[4:4 + m]), _obj(s[4 + m:4 + 2 * m]), _obj(s[4 + 2 * m:4 + 3 * m])
+                yy, dyy, ddyy = (_obj(c) for c in kernel._coordinates(s, m))
                 _COUNT.clear()
-                it = model.newmark_substep(pk, _F(s[1] + s[2] * dt), _F(s[2] + 0.25 * dt), _F(0.25), yy, dyy,
-                                           ddyy, _F(dt), _F(beta), _F(gamma), _F(tol), 25, work)
+                it = model.newmark_substep(pk, _F(x + v * dt), _F(v + 0.25 * dt), _F(0.25), yy, dyy, ddyy,
+                                           _F(dt), _F(beta), _F(gamma), _F(tol), 25, work)
                 if it == target_iters:
                     by_iters[it] = _Counter(_COUNT)
                     break
         for it, c in sorted(by_iters.items()):
             counts[f"newmark_substep converging in {it} iterations"] = c
         _COUNT.clear()
-        model.initial_acceleration(pk, _F(s[1]), _F(s[2]), _F(0.25), y, dy, ddy, work)
+        model.initial_acceleration(pk, _F(x), _F(v), _F(0.25), y, dy, ddy, work)
         counts["initial_acceleration (on a change of trolley acceleration)"] = _Counter(_COUNT)
         # a whole control step (5 substeps, new command) through the kernel's row function
-        st = _obj(env._state.copy())
-        tk = _obj(env._task.copy())
-        pko = _obj(env._pk.copy())
-        cmd = _obj(np.array([-0.3 * env.max_acceleration]))
-        ctrl = env._ctrl.copy()
-        wts = _obj(env._weights)
-        obs = np.zeros((1, kernel.OBS_SIZE))
-        out = _obj(np.zeros((1, kernel.OUT_SIZE)))
-        flags = np.zeros((1, kernel.FLAGS_SIZE), dtype=np.int64)
-        wk = _obj(np.zeros((1, model.work_size(n))))
-        bk = _obj(np.zeros_like(env._state))
+        ctrl = batch.ctrl.copy()
+        obs = np.zeros_like(batch.obs)
+        flags = np.zeros_like(batch.flags)
+        args = (_obj(batch.pk), _obj(batch.state), _obj(np.array([-0.3 * env.max_acceleration])),
+                _obj(batch.settings), _obj(batch.episode), ctrl, _obj(batch.weights), obs,
+                _obj(np.zeros_like(batch.out)), flags, _obj(np.zeros_like(batch.work)),
+                _obj(np.zeros_like(batch.backup)))
+        out = args[8]
         _COUNT.clear()
-        kernel._env_step_one(0, pko, st, cmd, tk, ctrl, wts, obs, out, flags, wk, bk)
+        kernel._env_step_one(0, *args)
         counts[f"whole env step (_env_step_one: {int(ctrl[kernel.C_NSUB])} substeps, new command, max "
                f"{int(out[0, kernel.O_ITERS])} iterations)"] = _Counter(_COUNT)
         return counts, by_iters
@@ -444,11 +442,12 @@ def bench_substep(repeats):
 DOC_INTRO = """\
 # The batched vector environment
 
-`LadleCraneVectorEnv` (`crane_env/vector_env.py`) steps B cranes with ONE call of the compiled kernel
+`LadleCraneVectorEnv` (`crane_env/envs/vector_env.py`) steps B cranes with ONE call of the compiled kernel
 (`crane_env.envs.kernel.env_step_serial` / `env_step_parallel`) on (B, ...) arrays: the very code the single
-`LadleCraneEnv` runs with a batch of one, so there is no second copy of the physics.  Resets go through
-`LadleCraneEnv.reset` itself (one internal prototype env, each sub-env's own generator), so for the same seeds
-and actions the vector env reproduces B single envs bit for bit (`tests/test_vector_env.py`).
+`LadleCraneEnv` runs with a batch of one, so there is no second copy of the physics.  Each row is reset by the
+same plain functions as the single env (`crane_env.envs.resets.draw_episode` with that sub-env's own generator,
+then `reset_row`), so for the same seeds and actions the vector env reproduces B single envs bit for bit
+(`tests/test_vector_env.py`).
 
 ```python
 import gymnasium as gym
@@ -473,7 +472,7 @@ obs, rewards, terminated, truncated, infos = envs.step(envs.action_space.sample(
   `crane_env.envs.vector_env` unless you chose one (`NUMBA_THREADING_LAYER`): numba's OpenMP layer shares libgomp with
   torch and can undo `torch.set_num_threads(1)`, which makes PPO training many times slower on a busy machine.
 
-Stable-Baselines3 (`agents/vec_env.py`): `make_batched_vec_env(n_envs, seed, env_id, env_kwargs)` returns a
+Stable-Baselines3 (`agents/learning/sb3_vec_env.py`): `make_batched_vec_env(n_envs, seed, env_id, env_kwargs)` returns a
 `BatchedCraneVecEnv`, an SB3 `VecEnv` that behaves as `DummyVecEnv` over `Monitor`-wrapped single envs
 (`terminal_observation`, `TimeLimit.truncated`, Monitor-style `info["episode"]`), used by `train.py --vec batched`.
 
@@ -494,6 +493,8 @@ def main(argv=None) -> int:
     repeats = args.repeats or (2 if args.quick else 5)
     seconds = args.seconds or (0.15 if args.quick else 0.6)
     rep = Report()
+    # the layer the vector env picks when it first needs its threaded kernel; the kernel is called directly below
+    select_threading_layer()
 
     import numba
 

@@ -7,10 +7,11 @@ T_END = 30 s: the 25-s move and about one swing period after the stop) with ``si
 * peak |dynamic midspan deflection| (deflection minus its quasi-static value for the current trolley position),
 * peak |cabin acceleration| and RMS cabin acceleration (for information),
 
-for dt = 0.05 ... 0.001 s (and 5e-4, 2.5e-4 s, to locate the step that resolves the cabin acceleration) against a
-converged reference at dt = 1e-4 s, and for n_modes = 1 ... 12 at dt = 1e-3 s
-against N = 20.  It also checks the reference itself against dt = 5e-5 s, and reports what LadleCrane-v0 shows at
-its defaults (physics_dt = 0.02 s, the state sampled every control step of 0.1 s).
+for dt = 0.035 ... 0.001 s (``simulate()`` accepts steps up to 0.0374 s for Table 1: 10 steps per period of
+the first beam mode, ``crane_env.physics.params.check_time_step``; and 5e-4, 2.5e-4 s, to locate the step that
+resolves the cabin acceleration) against a converged reference at dt = 1e-4 s, and for n_modes = 1 ... 12 at
+dt = 1e-3 s against N = 20.  It also checks the reference itself against dt = 5e-5 s, and reports what
+LadleCrane-v0 shows at its defaults (physics_dt = 0.02 s, the state sampled every control step of 0.1 s).
 
 Prints the tables and conclusions (generated from the numbers); writes them only where asked.
 
@@ -35,7 +36,7 @@ from crane_env import CraneParams, TrapezoidalProfile, simulate
 
 PROFILE = TrapezoidalProfile(start=2.25, end=26.25, v_max=1.2, accel_time=5.0)
 T_END = 30.0
-DTS = (0.05, 0.04, 0.025, 0.02, 0.01, 0.005, 0.001)
+DTS = (0.035, 0.03, 0.025, 0.02, 0.01, 0.005, 0.001)
 DTS_EXTRA = (5e-4, 2.5e-4)  # finer steps, to find where the cabin acceleration is resolved
 DT_REF = 1e-4
 DT_CHECK = 5e-5
@@ -56,22 +57,8 @@ QUANTITIES = (  # key, column header, unit, scale to the displayed unit
 )
 
 
-def quasi_static_midspan(params: CraneParams, x: np.ndarray) -> np.ndarray:
-    """Static midspan deflection with the trolley at x (vectorised CraneParams.static_midspan_deflection)."""
-    i = params.mode_numbers
-    lb = params.beam_length
-    g = params.gravity
-    load = (params.girder_trolley_mass + params.girder_payload_mass) * g * np.sin(np.outer(x, i) * math.pi / lb)
-    load = load + params.cabin_mass * g * np.sin(i * math.pi * params.cabin_position / lb)
-    out = (load / params.modal_stiffness) @ np.sin(i * math.pi / 2.0)
-    for xk in (x[0], x[len(x) // 2], x[-1]):  # guard against drifting from the library's definition
-        k = int(np.searchsorted(x, xk))
-        assert abs(out[min(k, len(x) - 1)] - params.static_midspan_deflection(xk)) < 1e-12
-    return out
-
-
 def metrics(t, x, swing, midspan, cabin, params) -> dict[str, float]:
-    dyn = midspan - quasi_static_midspan(params, x)
+    dyn = midspan - params.static_midspan_deflection(x)
     # RMS over time by the trapezoidal rule, so that it is independent of the sampling step
     rms = time_rms(t, cabin)
     return {"swing": float(np.abs(swing).max()), "midspan": float(midspan.max()), "dynamic": float(np.abs(dyn).max()),

@@ -276,3 +276,51 @@ def test_tracking_lqr_keeps_the_fast_plan_and_removes_an_initial_swing_the_plan_
     acc, states = ctrl.planned_states(24.0, 5.7)
     assert ctrl.name == "zv_fast_lqr" and np.max(np.abs(acc)) <= 0.5 + 1e-9
     assert abs(states[-1, 0]) < 1e-9 and abs(states[-1, 1]) < 1e-9 and np.max(np.abs(states[:, 2])) > 0.03
+
+
+@pytest.mark.parametrize("name", ["zv_fast", "zv_fast_lqr", "trapezoid_1.2"])
+def test_a_plain_predict_loop_keeps_the_plan_over_two_episodes(name):
+    """``action, _ = ctrl.predict(obs)`` without state or episode_start, the usual SB3 loop: the controller keeps
+    its own plan and sees the new episode after reset, with the actions of the loop that passes state back."""
+    import gymnasium as gym
+
+    def run(plain: bool):
+        ctrl = baseline_controllers([name])[name]
+        env = gym.make("LadleCrane-v0", terminate_on_delivery=False, episode_time_limit=40.0, max_episode_steps=400)
+        actions, delivered = [], []
+        for ep in range(2):
+            obs, _ = env.reset(seed=ep, options={"target": 26.25 if ep == 0 else 14.0, "start": 2.25})
+            state, start = None, True
+            done = False
+            while not done:
+                if plain:
+                    a, _ = ctrl.predict(obs)
+                else:
+                    a, state = ctrl.predict(obs, state=state, episode_start=np.array([start]))
+                start = False
+                actions.append(float(a[0]))
+                obs, _, term, trunc, info = env.step(a)
+                done = term or trunc
+            delivered.append(info["delivered"])
+        return np.array(actions), delivered
+
+    plain, plain_delivered = run(True)
+    sb3, sb3_delivered = run(False)
+    np.testing.assert_array_equal(plain, sb3)
+    assert plain_delivered == sb3_delivered
+    if name != "trapezoid_1.2":  # the trapezoid leaves the payload swinging (never settled): same actions suffice
+        assert plain_delivered == [True, True]
+
+
+def test_reset_makes_a_plain_predict_start_a_new_plan():
+    ctrl = baseline_controllers(["zv_fast"])["zv_fast"]
+    env = LadleCraneEnv()
+    obs, _ = env.reset(seed=0)
+    first, _ = ctrl.predict(obs)
+    for _ in range(3):
+        a, _ = ctrl.predict(obs)  # same observation: the plan advances (no new episode is seen)
+    assert ctrl._kept_state[0, 0] == 4.0
+    ctrl.reset()
+    again, _ = ctrl.predict(obs)
+    assert ctrl._kept_state[0, 0] == 1.0
+    np.testing.assert_array_equal(first, again)

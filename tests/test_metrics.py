@@ -168,3 +168,17 @@ def test_history_from_infos_reads_an_env_run():
     assert effort == pytest.approx(1.2, rel=1e-9)
     with pytest.raises(ValueError, match="lack"):
         history_from_infos([{"time": 0.0}, {"time": 0.1}])
+
+
+def test_history_from_simulation_quasi_static_deflection_is_the_params_one():
+    """history_from_simulation takes the quasi-static deflection from CraneParams.static_midspan_deflection: at
+    each sample the static deflection with the trolley there, and at rest (t = 0) the deflection itself."""
+    p = CraneParams(n_modes=3, rope_length=6.0)
+    r = simulate(p, TrapezoidalProfile(4.0, 20.0, 1.0, 3.0), t_end=20.0, dt=0.02)
+    h = history_from_simulation(r)
+    assert h.quasi_static_deflection.shape == h.t.shape
+    for k in (0, len(h.t) // 3, len(h.t) - 1):
+        assert h.quasi_static_deflection[k] == pytest.approx(
+            p.static_midspan_deflection(float(r.trolley_position[k])), rel=1e-13)
+    assert h.quasi_static_deflection[0] == pytest.approx(r.midspan_deflection[0], rel=1e-12)
+    assert np.ptp(h.quasi_static_deflection) > 1e-3  # it follows the trolley along the beam

@@ -113,7 +113,7 @@ def test_residual_penalty_prices_the_correction_and_reaches_the_monitor_return()
 
 
 def test_episode_starts_sees_a_new_episode_in_the_observation():
-    from agents.learning.residual_policy import EpisodeStarts
+    from agents.control.episodes import EpisodeStarts
 
     env = gym.make("LadleCrane-v0", rope_length_range=(3.0, 12.0), target_range=(8.0, 26.25))
     starts = EpisodeStarts(max_speed=1.2, control_dt=0.1)

@@ -29,7 +29,10 @@ import numpy as np
 import scipy.linalg
 
 from crane_env.envs.spec import NOMINAL_MOVE, OBS_SIZE, decode_observation
+from crane_env.physics.checks import positive
 from crane_env.physics.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
+
+from .episodes import EpisodeStarts
 
 __all__ = [
     "BASELINE_NAMES",
@@ -47,13 +50,6 @@ __all__ = [
 ]
 
 NOMINAL_ROPE_LENGTH = NOMINAL_MOVE["rope_length"]
-
-
-def _positive(owner: str, name: str, value) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} = {value!r} must be a finite number > 0")
-    return value
 
 
 def _per_instance_cache(owner, key: str, fn, maxsize: int = 256):
@@ -83,23 +79,36 @@ class Controller:
         if env is not None:
             base = getattr(env, "unwrapped", env)
             max_acceleration, max_speed, control_dt = base.max_acceleration, base.max_speed, base.control_dt
-        self.max_acceleration = _positive(owner, "max_acceleration", max_acceleration)
-        self.max_speed = _positive(owner, "max_speed", max_speed)
-        self.control_dt = _positive(owner, "control_dt", control_dt)
+        self.max_acceleration = positive(owner, "max_acceleration", max_acceleration)
+        self.max_speed = positive(owner, "max_speed", max_speed)
+        self.control_dt = positive(owner, "control_dt", control_dt)
+        self._episode_starts = EpisodeStarts(self.max_speed, self.control_dt)
+        self._kept_state = None
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name}>"
 
     # -- SB3 interface ----------------------------------------------------------------------------------------
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
-        """Action(s) for observation(s): (action float32 (1,) or (n, 1), state (n, k) or None)."""
+        """Action(s) for observation(s): (action float32 (1,) or (n, 1), state (n, k) or None).
+
+        SB3's way (``evaluate_policy``): pass back the returned ``state`` and ``episode_start``.  Called the plain
+        way, ``predict(obs)`` with neither, a controller with a plan keeps its state itself and starts a new plan
+        where the observations show a new episode (:class:`agents.control.episodes.EpisodeStarts`); call
+        :meth:`reset` before an episode that could not be told from the last one."""
         o = np.asarray(obs, dtype=np.float64)
         if o.shape[-1:] != (OBS_SIZE,) or o.ndim not in (1, 2):
             raise ValueError(f"{type(self).__name__}.predict: obs must have shape (9,) or (n, 9), got {o.shape}")
         single = o.ndim == 1
         o = o.reshape(-1, OBS_SIZE)
         n = o.shape[0]
-        if self.state_size:
+        st, starts = None, None
+        if self.state_size and state is None and episode_start is None:
+            starts = self._episode_starts(o)
+            kept = self._kept_state
+            st = kept if kept is not None and kept.shape[0] == n else np.zeros((n, self.state_size))
+            self._kept_state = st
+        elif self.state_size:
             if state is None:
                 st = np.zeros((n, self.state_size))
                 starts = np.ones(n, dtype=bool)
@@ -108,11 +117,14 @@ class Controller:
                 starts = np.zeros(n, dtype=bool)
             if episode_start is not None:
                 starts = starts | np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
-        else:
-            st, starts = None, None
         u = np.clip(self._act(o, st, starts), -1.0, 1.0).astype(np.float32)
         action = u.reshape(1) if single else u.reshape(n, 1)
-        return action, st
+        return action, (None if st is None else st.copy())
+
+    def reset(self) -> None:
+        """Forget the state kept for plain ``predict(obs)`` calls: the next call starts a new episode."""
+        self._kept_state = None
+        self._episode_starts.reset()
 
     def _act(self, obs: np.ndarray, state, starts) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -223,9 +235,9 @@ class TrapezoidController(_OpenLoopProfileController):
     def __init__(self, v_max: float = 1.2, accel_time: float = 5.0, decel_time: float | None = None, **kw):
         super().__init__(**kw)
         owner = type(self).__name__
-        self.v_max = _positive(owner, "v_max", v_max)
-        self.accel_time = _positive(owner, "accel_time", accel_time)
-        self.decel_time = self.accel_time if decel_time is None else _positive(owner, "decel_time", decel_time)
+        self.v_max = positive(owner, "v_max", v_max)
+        self.accel_time = positive(owner, "accel_time", accel_time)
+        self.decel_time = self.accel_time if decel_time is None else positive(owner, "decel_time", decel_time)
         if self.v_max > self.max_speed * (1 + 1e-12):
             raise ValueError(f"{owner}.v_max = {v_max!r} m/s exceeds the env's max_speed = {self.max_speed:g} m/s")
         for name, tau in (("accel_time", self.accel_time), ("decel_time", self.decel_time)):
@@ -275,8 +287,8 @@ class ShapedController(TrapezoidController):
         super().__init__(v_max=v_max, accel_time=accel_time, decel_time=decel_time, **kw)
         self.shaper = shaper
         self.design_rope_length = (None if design_rope_length is None
-                                   else _positive("ShapedController", "design_rope_length", design_rope_length))
-        self.gravity = _positive("ShapedController", "gravity", gravity)
+                                   else positive("ShapedController", "design_rope_length", design_rope_length))
+        self.gravity = positive("ShapedController", "gravity", gravity)
         if not 0.0 <= float(zeta) < 1.0:
             raise ValueError(f"ShapedController.zeta = {zeta!r} must be in [0, 1)")
         self.zeta = float(zeta)
@@ -375,13 +387,13 @@ class LQRController(Controller):
                  gravity: float = 9.81, **kw):
         super().__init__(**kw)
         owner = "LQRController"
-        self.q = np.array([_positive(owner, "q_position", q_position), _positive(owner, "q_velocity", q_velocity),
-                           _positive(owner, "q_swing", q_swing), _positive(owner, "q_swing_rate", q_swing_rate)])
-        self.r = _positive(owner, "r", r)
+        self.q = np.array([positive(owner, "q_position", q_position), positive(owner, "q_velocity", q_velocity),
+                           positive(owner, "q_swing", q_swing), positive(owner, "q_swing_rate", q_swing_rate)])
+        self.r = positive(owner, "r", r)
         if not 0.0 < float(speed_margin) <= 1.0:
             raise ValueError(f"LQRController.speed_margin = {speed_margin!r} must be in (0, 1]")
         self.speed_margin = float(speed_margin)
-        self.gravity = _positive(owner, "gravity", gravity)
+        self.gravity = positive(owner, "gravity", gravity)
         self._gains: dict[float, np.ndarray] = {}
 
     def model(self, rope_length: float):

@@ -152,16 +152,11 @@ def history_from_simulation(result, target: float | None = None) -> EpisodeHisto
     x = np.asarray(result.trolley_position, dtype=float)
     acc = np.zeros_like(x)
     acc[1:] = np.asarray(result.trolley_acceleration, dtype=float)[:-1]  # simulate's row k covers [t_k, t_k+1)
-    i = p.mode_numbers
-    lb = p.beam_length
-    load = (p.girder_trolley_mass + p.girder_payload_mass) * p.gravity * np.sin(np.outer(x, i) * math.pi / lb)
-    load = load + p.cabin_mass * p.gravity * np.sin(i * math.pi * p.cabin_position / lb)
-    w_qs = (load / p.modal_stiffness) @ np.sin(i * math.pi / 2.0)
     th = np.asarray(result.swing_angle, dtype=float)
     return EpisodeHistory(
         t=result.t, trolley_position=x, trolley_velocity=result.trolley_velocity, trolley_acceleration=acc,
         swing_angle=th, swing_rate=result.swing_rate, payload_position=x + p.rope_length * np.sin(th),
-        midspan_deflection=result.midspan_deflection, quasi_static_deflection=w_qs,
+        midspan_deflection=result.midspan_deflection, quasi_static_deflection=p.static_midspan_deflection(x),
         cabin_acceleration=result.cabin_acceleration, target=float(x[-1] if target is None else target),
         rope_length=p.rope_length, gravity=p.gravity)
 

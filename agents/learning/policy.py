@@ -18,7 +18,7 @@ A residual policy (trained under :class:`agents.learning.residual_policy.Feedfor
 
 * ``action, _ = policy.predict(obs)`` in a plain loop (no ``state``, no ``episode_start``): the policy keeps the
   plan itself, one row per observation of the batch, and starts a new plan where the observation shows a new
-  episode (:class:`agents.learning.residual_policy.EpisodeStarts`: the target error or the trolley jumps further
+  episode (:class:`agents.control.episodes.EpisodeStarts`: the target error or the trolley jumps further
   than the trolley can travel in a control step, or the rope length changes), on the first call, and after
   :meth:`LearnedPolicy.reset`.  Call ``reset()`` between episodes that could look like one (the next starts
   where the last ended, toward the same target).
@@ -57,7 +57,8 @@ from crane_env.envs.spec import OBS_SIZE
 
 from .features import fine_features
 from .policy_file import ObservationNormalizer, read_entry
-from .residual_policy import EpisodeStarts, ResidualPredictor
+from ..control.episodes import EpisodeStarts
+from .residual_policy import ResidualPredictor
 
 __all__ = ["DYNAMICS_KEYS", "SHIPPED", "LearnedPolicy", "load_policy", "policies_dir", "resolve_policy_files"]
 

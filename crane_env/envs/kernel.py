@@ -41,7 +41,7 @@ from ..physics.equations import (
     work_size,
 )
 from ..physics.layout import Layout
-from ..physics.params import P_CABIN, P_G, P_HEADER, P_LB, P_NMODES, P_PAYLOAD, P_ROPE, P_TROLLEY
+from ..physics.params import P_HEADER, P_LB, P_NMODES, P_ROPE, quasi_static_midspan
 from .rewards import N_TERMS, REWARD_TERMS, reward_terms
 from .spec import OBS_BOUND, OBS_INDEX, OBS_SIZE, is_settled
 
@@ -158,19 +158,6 @@ def _cabin_acceleration(p, n, ddy):
 
 
 @cached_njit(inline="always")
-def _quasi_static_from_phi(p, n, phi):
-    """Static midspan deflection under the loads with the trolley where the mode values ``phi`` were taken."""
-    mt = p[P_TROLLEY] + p[P_PAYLOAD]
-    md = p[P_CABIN]
-    g = p[P_G]
-    w = 0.0
-    for i in range(0, n, 2):
-        load = mt * g * phi[i] + md * g * p[P_HEADER + 2 * n + i]
-        w += (1.0 if (i % 4) == 0 else -1.0) * load / p[P_HEADER + i]
-    return w
-
-
-@cached_njit(inline="always")
 def _rail_end_limit(a, x, v, dt, a_max, edge):
     """In the frame where the rail end lies ahead (+x): keep ``a`` if the trolley neither passes the edge during
     the substep nor ends it unable to stop before the edge at a_max; otherwise brake to stop at the edge."""
@@ -241,7 +228,7 @@ def _substeps(p, n, s, cmd, st, ctrl, wk):
         s[S_V] = v_new
         s[S_A] = a
         th = y[n]
-        wdyn = _midspan(n, y) - _quasi_static_from_phi(p, n, wk[0:n])
+        wdyn = _midspan(n, y) - quasi_static_midspan(p, n, wk[0:n])
         cab = _cabin_acceleration(p, n, ddy)
         swing_int += th * th * dt
         defl_int += (wdyn * 1e3) * (wdyn * 1e3) * dt
@@ -264,7 +251,7 @@ def _outputs(p, n, s, iters, wk, ph):
     ph[O_WD] = _midspan(n, dy)
     ph[O_CAB] = _cabin_acceleration(p, n, ddy)
     mode_values(x, p[P_LB], n, wk)  # phi at the trolley position
-    ph[O_WSTAT] = _quasi_static_from_phi(p, n, wk[0:n])
+    ph[O_WSTAT] = quasi_static_midspan(p, n, wk[0:n])
     ph[O_XP] = x + p[P_ROPE] * math.sin(y[n])
     ph[O_ITERS] = iters
 
