@@ -1,5 +1,5 @@
 """The equations of motion in crane_env.physics.equations against an independent sympy derivation from the Lagrangian
-(tools/derive_eom.py, written up in docs/model.md), and the paper's equations (13)-(15) against both.
+(crane_env/studies/derivation.py, written up in docs/model.md), and the paper's equations (13)-(15) against both.
 
 Symbolic work is cached at module scope (lru_cache in derive_eom), N <= 3.
 """

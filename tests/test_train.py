@@ -7,6 +7,7 @@ failed start leaving no run folder."""
 from __future__ import annotations
 
 import os
+import pickle
 import shutil
 import signal
 import subprocess
@@ -353,12 +354,35 @@ def test_export_writes_one_self_describing_file_that_predicts_as_the_run(ppo_run
     alone.mkdir()
     shutil.copyfile(out, alone / "smoke.zip")  # copied on its own
     exported = load_policy(alone / "smoke.zip")
-    from_run = load_policy(run_dir / "best_model.zip")  # the run's model with its best_model_vecnormalize.pkl
-    assert from_run.vecnormalize_path == run_dir / "best_model_vecnormalize.pkl"
+    from_run = load_policy(run_dir / "best_model.zip")  # the run's model: its statistics are best_model_vecnormalize.pkl's
+    with open(run_dir / "best_model_vecnormalize.pkl", "rb") as f:
+        vn = pickle.load(f)
+    np.testing.assert_array_equal(from_run.normalizer.mean, vn.obs_rms.mean)
+    np.testing.assert_array_equal(from_run.normalizer.var, vn.obs_rms.var)
     assert exported.vecnormalize_path is None and exported.metadata["run"] == run_dir.name
     assert exported.env_kwargs == from_run.env_kwargs and exported.residual_kwargs == from_run.residual_kwargs
     obs = _raw_obs()
     np.testing.assert_array_equal(exported.predict(obs)[0], from_run.predict(obs)[0])
+
+
+def test_every_model_file_of_a_run_is_self_describing_when_copied_alone(ppo_run, tmp_path):
+    """model.zip, best_model.zip and the checkpoints carry the run's config and statistics: a copy of one alone
+    predicts as the run folder does (without that, a copied 9-input model would run on unnormalised inputs)."""
+    run_dir, _ = ppo_run
+    obs = _raw_obs()
+    expected = load_policy(run_dir).predict(obs)[0]
+    for src in (run_dir / "model.zip", run_dir / "checkpoints" / "model_256_steps.zip"):
+        alone = tmp_path / src.stem
+        alone.mkdir()
+        shutil.copyfile(src, alone / "copied.zip")
+        policy = load_policy(alone / "copied.zip")
+        assert policy.vecnormalize_path is None and policy.metadata["algo"] == "ppo"
+        np.testing.assert_array_equal(policy.predict(obs)[0], expected)
+    best = tmp_path / "best"
+    best.mkdir()
+    shutil.copyfile(run_dir / "best_model.zip", best / "copied.zip")
+    np.testing.assert_array_equal(load_policy(best / "copied.zip").predict(obs)[0],
+                                  load_policy(run_dir / "best_model.zip").predict(obs)[0])
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -10,9 +10,12 @@ from collections import deque
 from pathlib import Path
 
 import numpy as np
+import yaml
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-__all__ = ["Checkpointer", "PhysicsLogger", "SeededEval", "StopOnRequest", "save_checkpoint"]
+from .policy_file import ObservationNormalizer, write_policy_file
+
+__all__ = ["Checkpointer", "PhysicsLogger", "SeededEval", "StopOnRequest", "describe_model_file", "save_checkpoint"]
 
 
 class PhysicsLogger(BaseCallback):
@@ -126,9 +129,20 @@ class SeededEval(EvalCallback):
             vn = self.model.get_vec_normalize_env()
             if vn is not None:
                 vn.save(str(self.run_dir / "best_model_vecnormalize.pkl"))
+            describe_model_file(self.run_dir / "best_model.zip", self.run_dir, vn)
             (self.run_dir / "best.json").write_text(json.dumps(
                 {"mean_reward": self.best_mean_reward, "num_timesteps": int(self.num_timesteps)}))
         return go_on
+
+
+def describe_model_file(zip_path: Path, run_dir: Path, vn) -> None:
+    """Make a model file of a run folder self-describing: the run's config.yml as metadata and the current
+    observation statistics of ``vn`` (None: raw observations) in its ``ladlecrane.json`` entry, so that a copy
+    of the file alone loads and predicts right (:func:`agents.learning.policy.load_policy`)."""
+    cfg_path = Path(run_dir) / "config.yml"
+    metadata = yaml.safe_load(cfg_path.read_text()) if cfg_path.is_file() else {}
+    normalizer = None if vn is None else ObservationNormalizer.from_vecnormalize(vn)
+    write_policy_file(Path(zip_path), Path(zip_path), metadata or {}, normalizer)
 
 
 def save_checkpoint(model, run_dir: Path, verbose: int = 0) -> Path:
@@ -139,6 +153,7 @@ def save_checkpoint(model, run_dir: Path, verbose: int = 0) -> Path:
     vn = model.get_vec_normalize_env()
     if vn is not None:
         vn.save(str(stem) + "_vecnormalize.pkl")
+    describe_model_file(Path(str(stem) + ".zip"), run_dir, vn)
     if hasattr(model, "save_replay_buffer") and getattr(model, "replay_buffer", None) is not None:
         model.save_replay_buffer(str(ck / "replay_buffer.pkl"))
         (ck / "replay_buffer.json").write_text(json.dumps({"num_timesteps": int(model.num_timesteps)}))

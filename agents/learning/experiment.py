@@ -368,7 +368,7 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
     from stable_baselines3.common.callbacks import CallbackList, ProgressBarCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    from .callbacks import Checkpointer, PhysicsLogger, SeededEval, StopOnRequest, save_checkpoint
+    from .callbacks import Checkpointer, PhysicsLogger, SeededEval, StopOnRequest, describe_model_file, save_checkpoint
 
     if plan.device == "cpu":
         torch.set_num_threads(plan.threads)
@@ -458,9 +458,10 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
     vn = model.get_vec_normalize_env()
     if vn is not None:
         vn.save(str(run_dir / "vecnormalize.pkl"))
-    save_checkpoint(model, run_dir)
     _update_config(run_dir, status="interrupted" if interrupted else "completed",
                    num_timesteps=int(model.num_timesteps))
+    describe_model_file(run_dir / "model.zip", run_dir, vn)
+    save_checkpoint(model, run_dir)
     _close(venv, eval_venv)
     saved = f"{run_dir / 'model.zip'}" + (f" and {run_dir / 'vecnormalize.pkl'}" if vn is not None else "")
     if interrupted:

@@ -1,6 +1,6 @@
 """Symbolic derivation of the ladle-crane equations of motion from the Lagrangian (see ``docs/model.md``).
 
-Everything is built from positions and energies; nothing is copied from ``crane_env/model.py``, so that the
+Everything is built from positions and energies; nothing is copied from ``crane_env/physics/equations.py``, so that the
 tests in ``tests/test_derivation.py`` can compare the two.  The module also writes down the paper's own
 equations (2)-(15) as printed, and the Lagrange equations of the paper's own energies (3)-(9), so the
 differences listed in ``docs/model.md`` are checked symbolically rather than by eye.

@@ -1,0 +1,131 @@
+"""This checkout's speed against an earlier commit's, measured side by side in one run.
+
+    python benchmarks/bench_versions.py --baseline 46c47ce          # prints the table
+    python benchmarks/bench_versions.py --baseline HEAD~3 --rounds 5
+
+The baseline commit is checked out into a temporary git worktree; then, round after round, one fresh process per
+version measures (in the same harness, interleaved, so that the machine's load falls on both alike):
+
+* LadleCrane-v0 steps/s and Pendulum-v1 steps/s, and their ratio (single env, random actions, reset on episode end);
+* LadleCrane-v0's vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) env-steps/s at
+  B = 1024;
+* PPO (Stable-Baselines3, 8 envs in a DummyVecEnv, n_steps 256) frames/s on LadleCrane-v0 and on Pendulum-v1, and
+  their ratio.
+
+It prints the median of each figure per version and the new/baseline ratio.  Nothing is written anywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+MEASURE = r'''
+import json, sys, time
+import numpy as np, gymnasium as gym, torch
+import crane_env
+torch.set_num_threads(1)
+seconds = float(sys.argv[1])
+
+def env_rate(env_id):
+    env = gym.make(env_id)
+    rng = np.random.default_rng(0)
+    acts = rng.uniform(-1, 1, (4096,) + env.action_space.shape).astype(np.float32)
+    env.reset(seed=0)
+    for k in range(200):
+        _, _, te, tr, _ = env.step(acts[k])
+        if te or tr:
+            env.reset()
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for k in range(512):
+            _, _, te, tr, _ = env.step(acts[(n + k) % 4096])
+            if te or tr:
+                env.reset()
+        n += 512
+    return n / (time.perf_counter() - t0)
+
+def vector_rate(b=1024):
+    venv = gym.make_vec("LadleCrane-v0", num_envs=b, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    a = np.random.default_rng(0).uniform(-1, 1, (b, 1)).astype(np.float32)
+    for _ in range(20):
+        venv.step(a)
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        for _ in range(10):
+            venv.step(a)
+        n += 10 * b
+    return n / (time.perf_counter() - t0)
+
+def ppo_rate(env_id):
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+    venv = make_vec_env(env_id, n_envs=8, seed=0)
+    model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, seed=0, device="cpu", verbose=0)
+    model.learn(2048)
+    t0 = time.perf_counter()
+    model.learn(8192, reset_num_timesteps=False)
+    return 8192 / (time.perf_counter() - t0)
+
+out = {"crane": env_rate("LadleCrane-v0"), "pendulum": env_rate("Pendulum-v1"), "vector_1024": vector_rate(),
+       "ppo_crane": ppo_rate("LadleCrane-v0"), "ppo_pendulum": ppo_rate("Pendulum-v1")}
+out["env_ratio"] = out["crane"] / out["pendulum"]
+out["ppo_ratio"] = out["ppo_crane"] / out["ppo_pendulum"]
+print(json.dumps(out))
+'''
+
+FIGURES = (("crane", "LadleCrane-v0 steps/s", "{:,.0f}"), ("pendulum", "Pendulum-v1 steps/s", "{:,.0f}"),
+           ("env_ratio", "ratio LadleCrane / Pendulum", "{:.3f}"),
+           ("vector_1024", "vector env env-steps/s, B = 1024", "{:,.0f}"),
+           ("ppo_crane", "PPO frames/s, LadleCrane-v0", "{:,.0f}"), ("ppo_pendulum", "PPO frames/s, Pendulum-v1", "{:,.0f}"),
+           ("ppo_ratio", "PPO ratio LadleCrane / Pendulum", "{:.3f}"))
+
+
+def _measure(tree: Path, seconds: float) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
+    res = subprocess.run([sys.executable, "-c", MEASURE, str(seconds)], cwd=tree, env=env, check=True,
+                         capture_output=True, text=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--baseline", required=True, help="the commit to compare against (e.g. 46c47ce, HEAD~3)")
+    p.add_argument("--rounds", type=int, default=3, help="interleaved rounds (default 3)")
+    p.add_argument("--seconds", type=float, default=2.0, help="length of each env timing [s] (default 2)")
+    args = p.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="ladlecrane-baseline-") as tmp:
+        base = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(base), args.baseline],
+                       check=True)
+        try:
+            runs: dict[str, list[dict]] = {"baseline": [], "this checkout": []}
+            for _ in range(max(1, args.rounds)):
+                runs["baseline"].append(_measure(base, args.seconds))
+                runs["this checkout"].append(_measure(ROOT, args.seconds))
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=False)
+    rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                         text=True).stdout.strip()
+    print(f"baseline {args.baseline} vs this checkout ({rev}, uncommitted changes included), medians of "
+          f"{args.rounds} interleaved rounds:\n")
+    print("| figure | baseline | this checkout | this / baseline |\n|---|---|---|---|")
+    for key, label, fmt in FIGURES:
+        a = statistics.median(r[key] for r in runs["baseline"])
+        b = statistics.median(r[key] for r in runs["this checkout"])
+        print(f"| {label} | {fmt.format(a)} | {fmt.format(b)} | {b / a:.3f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
