@@ -2,17 +2,20 @@
 
     python benchmarks/bench_versions.py --baseline 46c47ce          # prints the table
     python benchmarks/bench_versions.py --baseline HEAD~3 --rounds 5
+    python benchmarks/bench_versions.py --baseline 46c47ce --rounds 5 --seconds 3 --update-readme   # README block
 
 The baseline commit is checked out into a temporary git worktree; then, round after round, one fresh process per
 version measures (in the same harness, interleaved, so that the machine's load falls on both alike):
 
+* the time of one ``LadleCraneEnv.step`` without gymnasium's wrappers (best of 5);
 * LadleCrane-v0 steps/s and Pendulum-v1 steps/s, and their ratio (single env, random actions, reset on episode end);
 * LadleCrane-v0's vector env (``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")``) env-steps/s at
   B = 1024;
 * PPO (Stable-Baselines3, 8 envs in a DummyVecEnv, n_steps 256) frames/s on LadleCrane-v0 and on Pendulum-v1, and
   their ratio.
 
-It prints the median of each figure per version and the new/baseline ratio.  Nothing is written anywhere.
+It prints the median of each figure per version and the new/baseline ratio; ``--update-readme`` also writes the
+table into README.md's block ``bench_versions``.  Nothing else is written.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from crane_env.docblocks import update_readme_block
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -53,6 +58,24 @@ def env_rate(env_id):
         n += 512
     return n / (time.perf_counter() - t0)
 
+def unwrapped_step_us():
+    """Best-of-5 wall time of LadleCraneEnv.step itself (no gymnasium wrappers) [us]."""
+    env = gym.make("LadleCrane-v0").unwrapped
+    env.reset(seed=0)
+    a = np.array([0.3], dtype=np.float32)
+    def run(n):
+        for k in range(n):
+            _, _, te, tr, _ = env.step(a if k % 200 < 100 else -a)
+            if te or tr:
+                env.reset()
+    run(2000)
+    best = float("inf")
+    for _ in range(5):
+        t0 = time.perf_counter()
+        run(5000)
+        best = min(best, (time.perf_counter() - t0) / 5000)
+    return best * 1e6
+
 def vector_rate(b=1024):
     venv = gym.make_vec("LadleCrane-v0", num_envs=b, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
@@ -76,14 +99,15 @@ def ppo_rate(env_id):
     model.learn(8192, reset_num_timesteps=False)
     return 8192 / (time.perf_counter() - t0)
 
-out = {"crane": env_rate("LadleCrane-v0"), "pendulum": env_rate("Pendulum-v1"), "vector_1024": vector_rate(),
+out = {"step_us": unwrapped_step_us(), "crane": env_rate("LadleCrane-v0"), "pendulum": env_rate("Pendulum-v1"), "vector_1024": vector_rate(),
        "ppo_crane": ppo_rate("LadleCrane-v0"), "ppo_pendulum": ppo_rate("Pendulum-v1")}
 out["env_ratio"] = out["crane"] / out["pendulum"]
 out["ppo_ratio"] = out["ppo_crane"] / out["ppo_pendulum"]
 print(json.dumps(out))
 '''
 
-FIGURES = (("crane", "LadleCrane-v0 steps/s", "{:,.0f}"), ("pendulum", "Pendulum-v1 steps/s", "{:,.0f}"),
+FIGURES = (("step_us", "LadleCraneEnv.step (unwrapped), best of 5 [us]", "{:.2f}"),
+           ("crane", "LadleCrane-v0 steps/s", "{:,.0f}"), ("pendulum", "Pendulum-v1 steps/s", "{:,.0f}"),
            ("env_ratio", "ratio LadleCrane / Pendulum", "{:.3f}"),
            ("vector_1024", "vector env env-steps/s, B = 1024", "{:,.0f}"),
            ("ppo_crane", "PPO frames/s, LadleCrane-v0", "{:,.0f}"), ("ppo_pendulum", "PPO frames/s, Pendulum-v1", "{:,.0f}"),
@@ -102,6 +126,7 @@ def main(argv=None) -> int:
     p.add_argument("--baseline", required=True, help="the commit to compare against (e.g. 46c47ce, HEAD~3)")
     p.add_argument("--rounds", type=int, default=3, help="interleaved rounds (default 3)")
     p.add_argument("--seconds", type=float, default=2.0, help="length of each env timing [s] (default 2)")
+    p.add_argument("--update-readme", action="store_true", help="write the table into README.md's block")
     args = p.parse_args(argv)
 
     with tempfile.TemporaryDirectory(prefix="ladlecrane-baseline-") as tmp:
@@ -117,13 +142,17 @@ def main(argv=None) -> int:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=False)
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                          text=True).stdout.strip()
-    print(f"baseline {args.baseline} vs this checkout ({rev}, uncommitted changes included), medians of "
-          f"{args.rounds} interleaved rounds:\n")
-    print("| figure | baseline | this checkout | this / baseline |\n|---|---|---|---|")
+    lines = [f"Baseline {args.baseline} against this checkout ({rev}), medians of {args.rounds} interleaved rounds "
+             f"(`python benchmarks/bench_versions.py --baseline {args.baseline} --rounds {args.rounds} --seconds "
+             f"{args.seconds:g}`):", "", "| figure | baseline | this checkout | this / baseline |", "|---|---|---|---|"]
     for key, label, fmt in FIGURES:
         a = statistics.median(r[key] for r in runs["baseline"])
         b = statistics.median(r[key] for r in runs["this checkout"])
-        print(f"| {label} | {fmt.format(a)} | {fmt.format(b)} | {b / a:.3f} |")
+        lines.append(f"| {label} | {fmt.format(a)} | {fmt.format(b)} | {b / a:.3f} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.update_readme and update_readme_block("bench_versions", text):
+        print("updated README.md block bench_versions", file=sys.stderr)
     return 0
 
 

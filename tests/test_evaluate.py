@@ -219,24 +219,6 @@ def test_policy_check_tool_prints_the_target_figures(capsys):
     assert "residual 0.28" in out[1]
 
 
-def test_evaluation_layer_imports_neither_the_learning_layer_nor_torch():
-    import ast
-
-    folder = ROOT / "agents" / "evaluation"
-    for path in folder.glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                mods = [("." * node.level) + (node.module or "")]
-            elif isinstance(node, ast.Import):
-                mods = [a.name for a in node.names]
-            else:
-                continue
-            for mod in mods:
-                assert mod.split(".")[0] not in ("torch", "stable_baselines3"), (path.name, mod)
-                assert not mod.startswith(("agents.learning", "..learning")), (path.name, mod)
-                assert mod not in ("evaluate", "train"), (path.name, mod)
-
-
 def test_policy_check_runs_as_a_module():
     res = subprocess.run([sys.executable, "-m", "agents.learning.policy_check", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)

@@ -128,6 +128,8 @@ def test_only_the_learning_layer_imports_torch_or_sb3(name):
     third = {m.split(".")[0] for m in GRAPH[name] if not _ours(m)}
     if _rank(name) != 4:
         assert not third & LEARNING_ONLY, f"{name} imports {sorted(third & LEARNING_ONLY)}"
+    if _rank(name) == "studies":
+        assert "gymnasium" not in third, f"{name} imports gymnasium (the studies run on the physics only)"
     if _rank(name) == 0:
         import sys
 

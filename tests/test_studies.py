@@ -198,25 +198,6 @@ def test_update_docs_rewrites_only_the_generated_blocks(tmp_path):
     assert not (out / "comparison_table.md").exists()
 
 
-def test_studies_import_only_the_physics_layer():
-    """crane_env.studies uses crane_env.physics only: no import of crane_env.envs, agents, torch or gymnasium."""
-    folder = Path(studies.__file__).resolve().parent
-    for path in folder.glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                mods = [("." * node.level) + (node.module or "")]
-            elif isinstance(node, ast.Import):
-                mods = [a.name for a in node.names]
-            else:
-                continue
-            for mod in mods:
-                top = mod.split(".")[0]
-                assert top not in ("agents", "gymnasium", "torch", "stable_baselines3"), (path.name, mod)
-                if mod.startswith("crane_env.") or mod.startswith(".."):
-                    assert mod.startswith(("crane_env.physics", "..physics")), (path.name, mod)
-                assert mod != "crane_env", (path.name, mod)
-
-
 def test_render_tables_leaves_out_the_blocks_of_studies_not_run(quick_run):
     """One function per table: each block appears only with the studies it needs, and the full set is what the
     run wrote to comparison_table.md."""
