@@ -14,6 +14,11 @@ version measures (in the same harness, interleaved, so that the machine's load f
 * PPO (Stable-Baselines3, 8 envs in a DummyVecEnv, n_steps 256) frames/s on LadleCrane-v0 and on Pendulum-v1, and
   their ratio.
 
+Machines shared with other work also differ from core to core and from minute to minute (seen here: the same code
+at 11 us and at 20 us per step in consecutive processes), so the single env's step is also compared within ONE
+process: the baseline's ``crane_env`` is copied under the name ``crane_env_baseline`` and both envs step in
+alternating bursts (40 pairs); the median of the per-pair ratios is printed.
+
 It prints the median of each figure per version and the new/baseline ratio; ``--update-readme`` also writes the
 table into README.md's block ``bench_versions``.  Nothing else is written.
 """
@@ -23,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -106,6 +112,32 @@ out["ppo_ratio"] = out["ppo_crane"] / out["ppo_pendulum"]
 print(json.dumps(out))
 '''
 
+IN_PROCESS = r'''
+import json, time
+import numpy as np
+import crane_env_baseline  # the copied baseline package (on PYTHONPATH)
+import crane_env
+envs = {"baseline": crane_env_baseline.LadleCraneEnv(), "this": crane_env.LadleCraneEnv()}
+a = np.array([0.3], dtype=np.float32)
+def burst(env, n):
+    t0 = time.perf_counter()
+    for k in range(n):
+        _, _, te, tr, _ = env.step(a if k % 200 < 100 else -a)
+        if te or tr:
+            env.reset()
+    return (time.perf_counter() - t0) / n
+for e in envs.values():
+    e.reset(seed=0)
+    burst(e, 3000)
+times = {k: [] for k in envs}
+for r in range(40):
+    for k in (("baseline", "this") if r % 2 == 0 else ("this", "baseline")):
+        times[k].append(burst(envs[k], 2000))
+ratios = [t / b for t, b in zip(times["this"], times["baseline"])]
+print(json.dumps({"baseline_us": min(times["baseline"]) * 1e6, "this_us": min(times["this"]) * 1e6,
+                  "ratio": float(np.median(ratios))}))
+'''
+
 FIGURES = (("step_us", "LadleCraneEnv.step (unwrapped), best of 5 [us]", "{:.2f}"),
            ("crane", "LadleCrane-v0 steps/s", "{:,.0f}"), ("pendulum", "Pendulum-v1 steps/s", "{:,.0f}"),
            ("env_ratio", "ratio LadleCrane / Pendulum", "{:.3f}"),
@@ -118,6 +150,19 @@ def _measure(tree: Path, seconds: float) -> dict:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
     res = subprocess.run([sys.executable, "-c", MEASURE, str(seconds)], cwd=tree, env=env, check=True,
                          capture_output=True, text=True)
+    return json.loads(res.stdout.strip().splitlines()[-1])
+
+
+def _in_process(base: Path, tmp: Path) -> dict | None:
+    """The single env's step, baseline and this checkout in one process (None if the baseline's package cannot
+    be imported under another name, e.g. because it imports itself by absolute name)."""
+    folder = tmp / "copied"
+    shutil.copytree(base / "crane_env", folder / "crane_env_baseline", ignore=shutil.ignore_patterns("__pycache__"))
+    env = dict(os.environ, PYTHONPATH=f"{folder}{os.pathsep}{ROOT}", OMP_NUM_THREADS="1")
+    res = subprocess.run([sys.executable, "-c", IN_PROCESS], cwd=tmp, env=env, capture_output=True, text=True)
+    if res.returncode != 0:
+        print(f"in-process comparison not possible: {res.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+        return None
     return json.loads(res.stdout.strip().splitlines()[-1])
 
 
@@ -138,6 +183,7 @@ def main(argv=None) -> int:
             for _ in range(max(1, args.rounds)):
                 runs["baseline"].append(_measure(base, args.seconds))
                 runs["this checkout"].append(_measure(ROOT, args.seconds))
+            same = _in_process(base, Path(tmp))
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)], check=False)
     rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -149,6 +195,10 @@ def main(argv=None) -> int:
         a = statistics.median(r[key] for r in runs["baseline"])
         b = statistics.median(r[key] for r in runs["this checkout"])
         lines.append(f"| {label} | {fmt.format(a)} | {fmt.format(b)} | {b / a:.3f} |")
+    if same is not None:
+        lines += ["", f"In one process, alternating bursts (40 pairs): `LadleCraneEnv.step` {same['baseline_us']:.2f} us "
+                  f"(baseline, best) vs {same['this_us']:.2f} us (this checkout, best); median ratio this / baseline "
+                  f"{same['ratio']:.3f}."]
     text = "\n".join(lines)
     print(text)
     if args.update_readme and update_readme_block("bench_versions", text):

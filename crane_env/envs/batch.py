@@ -130,10 +130,6 @@ class CraneBatch:
     def delivered(self) -> np.ndarray:
         return self.episode[:, EP_DELIVERED] > 0.5
 
-    def is_delivered(self, i: int) -> bool:
-        """Whether crane i's payload has been delivered in this episode (``delivered[i]``, cheaper for one)."""
-        return bool(self.episode[i, EP_DELIVERED] > 0.5)
-
     @property
     def failed(self) -> np.ndarray:
         """Whether each crane's last step failed (Newton not converged / non-finite state)."""

@@ -11,7 +11,7 @@ import numpy as np
 
 from .batch import CraneBatch
 from .config import EnvConfig
-from .kernel import F_TERMINATED, F_TRUNCATED, OUT_NAMES
+from .kernel import EP_DELIVERED, F_STATUS, F_TERMINATED, F_TRUNCATED, OUT_NAMES, STATUS_OK, env_step_serial, failure_name
 from .resets import draw_episode, reset_row
 from .spec import action_space, observation_space
 
@@ -130,6 +130,9 @@ class LadleCraneEnv(gym.Env):
         self.action_space = action_space()
         self.observation_space = observation_space()
         self._batch = CraneBatch(self.config, 1)
+        # Row views read on every step (the batch's arrays never move).
+        self._flags_row = self._batch.flags[0]
+        self._episode_row = self._batch.episode[0]
         self.episode_params = self.params
         self.episode_target = self.target
         self._renderer = None
@@ -157,8 +160,8 @@ class LadleCraneEnv(gym.Env):
             raise RuntimeError(f"LadleCrane-v0: {self._not_steppable}")
         batch = self._batch
         batch.cmd[0] = min(1.0, max(-1.0, u)) * self.max_acceleration
-        batch.step()
-        flags = batch.flags[0]
+        env_step_serial(*batch.kernel_args)
+        flags = self._flags_row
         terminated, truncated = bool(flags[F_TERMINATED]), bool(flags[F_TRUNCATED])
         if terminated or truncated:
             self._not_steppable = ("the episode has ended (the last step returned terminated or truncated); call "
@@ -169,20 +172,19 @@ class LadleCraneEnv(gym.Env):
         return batch.obs[0].copy(), info.pop("reward"), terminated, truncated, info
 
     def _info(self, reset: bool = False) -> dict[str, Any]:
-        batch = self._batch
-        info = dict(zip(OUT_NAMES, batch.out[0].tolist()))
+        info = dict(zip(OUT_NAMES, self._batch.out[0].tolist()))
         info["newton_iterations"] = int(info["newton_iterations"])
         if reset:
             del info["reward"]
-        delivered = batch.is_delivered(0)
+        delivered = bool(self._episode_row[EP_DELIVERED] > 0.5)
         info["delivered"] = delivered
         info["is_success"] = delivered
         info["target"] = self.episode_target
         info["rope_length"] = self.episode_params.rope_length
         info["payload_mass"] = self.episode_params.payload_mass
-        failure = batch.failure(0)
-        if failure is not None:
-            info["physics_failure"] = failure
+        status = int(self._flags_row[F_STATUS])
+        if status != STATUS_OK:
+            info["physics_failure"] = failure_name(status)
         return info
 
     def physical_state(self) -> dict[str, Any]:
