@@ -100,3 +100,20 @@ def test_rendering_starts_no_audio():
         assert pygame.mixer.get_init() is None, mode
         env.close()
     assert pygame.mixer.get_init() is None
+
+
+def test_check_env_prints_no_sdl_or_audio_errors_on_a_machine_without_a_display():
+    """gymnasium's check_env renders every declared mode ("human" too): on a headless machine that used to print
+    SDL's ALSA / XDG_RUNTIME_DIR errors.  Run as a user would, without the tests' SDL settings."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("SDL_VIDEODRIVER", "SDL_AUDIODRIVER", "DISPLAY", "WAYLAND_DISPLAY", "XDG_RUNTIME_DIR")}
+    code = ("import gymnasium as gym, crane_env\n"
+            "from gymnasium.utils.env_checker import check_env\n"
+            "check_env(gym.make('LadleCrane-v0').unwrapped)\n")
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    for text in ("XDG_RUNTIME_DIR", "ALSA", "error:"):
+        assert text not in res.stderr and text not in res.stdout, (text, res.stderr)

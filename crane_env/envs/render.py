@@ -2,13 +2,19 @@
 and cabin.  Nothing here computes physics; it draws the state an env passes.
 
 Only pygame's display (``human``) is initialised, never ``pygame.init()``: that would start the audio mixer too,
-which prints ALSA / XDG errors on machines without sound (e.g. under ``gymnasium.utils.env_checker.check_env``)."""
+which prints ALSA / XDG errors on machines without sound (e.g. under ``gymnasium.utils.env_checker.check_env``).
+On a Linux machine with no display at all (neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` set) a ``human`` window
+cannot open: the renderer then warns once and draws offscreen (SDL's ``dummy`` video driver, unless the user chose
+one in ``SDL_VIDEODRIVER``), instead of letting SDL print its own errors while it probes for a screen."""
 
 from __future__ import annotations
 
 import math
+import os
+import sys
 
 import numpy as np
+from gymnasium import logger
 from gymnasium.error import DependencyNotInstalled
 
 WIDTH, HEIGHT = 800, 400
@@ -32,6 +38,11 @@ class CraneRenderer:
     def _setup(self):
         pygame = self.pygame
         if self.render_mode == "human":
+            if (sys.platform.startswith("linux") and "SDL_VIDEODRIVER" not in os.environ
+                    and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))):
+                logger.warn("LadleCrane-v0: render_mode='human' on a machine without a display (neither DISPLAY nor "
+                            "WAYLAND_DISPLAY is set): drawing offscreen; use render_mode='rgb_array' for frames")
+                os.environ["SDL_VIDEODRIVER"] = "dummy"
             pygame.display.init()
             self.screen = pygame.display.set_mode((WIDTH, HEIGHT))
             pygame.display.set_caption("LadleCrane-v0")
