@@ -30,6 +30,7 @@ import scipy.linalg
 
 from crane_env.envs.spec import NOMINAL_MOVE, OBS_SIZE, decode_observation
 from crane_env.physics.checks import positive
+from crane_env.physics.params import CraneParams
 from crane_env.physics.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
 
 from .episodes import EpisodeStarts
@@ -50,6 +51,7 @@ __all__ = [
 ]
 
 NOMINAL_ROPE_LENGTH = NOMINAL_MOVE["rope_length"]
+NOMINAL_BEAM_LENGTH = CraneParams().beam_length
 
 
 def _per_instance_cache(owner, key: str, fn, maxsize: int = 256):
@@ -74,15 +76,17 @@ class Controller:
     state_size = 0  # width of the per-environment recurrent state (0: stateless, returns None)
 
     def __init__(self, *, max_acceleration: float = 0.5, max_speed: float = 1.2, control_dt: float = 0.1,
-                 env=None):
+                 beam_length: float = NOMINAL_BEAM_LENGTH, env=None):
         owner = type(self).__name__
         if env is not None:
             base = getattr(env, "unwrapped", env)
             max_acceleration, max_speed, control_dt = base.max_acceleration, base.max_speed, base.control_dt
+            beam_length = base.params.beam_length
         self.max_acceleration = positive(owner, "max_acceleration", max_acceleration)
         self.max_speed = positive(owner, "max_speed", max_speed)
         self.control_dt = positive(owner, "control_dt", control_dt)
-        self._episode_starts = EpisodeStarts(self.max_speed, self.control_dt)
+        self.beam_length = positive(owner, "beam_length", beam_length, "m")
+        self._episode_starts = EpisodeStarts(self.max_speed, self.control_dt, self.beam_length)
         self._kept_state = None
 
     def __repr__(self) -> str:

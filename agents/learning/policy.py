@@ -57,7 +57,6 @@ from crane_env.envs.spec import OBS_SIZE
 
 from .features import fine_features
 from .policy_file import ObservationNormalizer, read_entry
-from ..control.episodes import EpisodeStarts
 from .residual_policy import ResidualPredictor
 
 __all__ = ["DYNAMICS_KEYS", "SHIPPED", "LearnedPolicy", "load_policy", "policies_dir", "resolve_policy_files"]
@@ -256,16 +255,13 @@ class LearnedPolicy:
         self.feature_kwargs = (None if self.residual_kwargs is not None
                                else _feature_kwargs(self.metadata, model.observation_space.shape))
         self.residual = None
-        self._episode_starts = None
-        self._own_state = None
         if self.residual_kwargs is not None:
             limits = {k: self.env_kwargs[k] for k in ("max_acceleration", "max_speed", "control_dt")
                       if k in self.env_kwargs}
-            self.residual = ResidualPredictor.for_wrapper(self.residual_kwargs, **limits)
-            ff = self.residual.feedforward
             beam = _beam_length(self.env_kwargs.get("params"))
-            self._episode_starts = EpisodeStarts(ff.max_speed, ff.control_dt,
-                                                 **({} if beam is None else {"beam_length": beam}))
+            if beam is not None:
+                limits["beam_length"] = beam
+            self.residual = ResidualPredictor.for_wrapper(self.residual_kwargs, **limits)
 
     def __repr__(self) -> str:
         return f"LearnedPolicy(algo={self.algo!r}, path='{self.path}', normalised={self.normalizer is not None})"
@@ -298,22 +294,15 @@ class LearnedPolicy:
         if o.shape[-1:] != (OBS_SIZE,) or o.ndim not in (1, 2):
             raise ValueError(f"LearnedPolicy.predict: obs must have shape ({OBS_SIZE},) or (n, {OBS_SIZE}), "
                              f"got {o.shape}")
-        own = state is None and episode_start is None
-        if own:
-            episode_start = self._episode_starts(o.reshape(-1, OBS_SIZE))
-            state = None if episode_start.all() else self._own_state
         u_ff, inputs, new_state = self.residual.inputs(o, state, episode_start)
-        if own:
-            self._own_state = new_state
         u_rl, _ = self.model.predict(self.normalize_obs(inputs), deterministic=deterministic)
         action = self.residual.action(u_ff, np.asarray(u_rl).reshape(-1)).astype(np.float32)
         return (action.reshape(1) if o.ndim == 1 else action.reshape(-1, 1)), new_state
 
     def reset(self) -> None:
         """Start new episodes: forget the plan kept for ``predict(obs)`` calls without ``state``."""
-        self._own_state = None
-        if self._episode_starts is not None:
-            self._episode_starts.reset()
+        if self.residual is not None:
+            self.residual.feedforward.reset()
 
 
 def _beam_length(params) -> float | None:

@@ -47,7 +47,7 @@ N_INPUTS = OBS_SIZE + N_FINE_FEATURES + N_PLAN_FEATURES
 
 def make_feedforward(name: str, **limits):
     """The feed-forward controller called ``name`` (one of :data:`FEEDFORWARDS`) for the env limits
-    ``limits`` (max_acceleration, max_speed, control_dt)."""
+    ``limits`` (max_acceleration, max_speed, control_dt, beam_length: see :class:`agents.control.Controller`)."""
     if name not in FEEDFORWARDS:
         raise ValueError(f"FeedforwardResidual.feedforward = {name!r} must be one of {list(FEEDFORWARDS)}")
     return baseline_controllers([name], **limits)[name]
@@ -57,18 +57,22 @@ def residual_inputs(feedforward, obs, state, starts):
     """One step of the composition for a batch: returns (u_ff (n,), network inputs (n, 17), new state).
 
     ``state`` is the feed-forward's per-env state (None: all start), ``starts`` a bool array of episode starts
-    (None: none, as in SB3's ``predict``).
+    (None: none, as in SB3's ``predict``).  With both None (a plain ``predict(obs)`` call) the feed-forward
+    controller keeps its plan itself (:meth:`agents.control.controllers.Controller.predict`).
     """
     o = np.asarray(obs, dtype=np.float64).reshape(-1, OBS_SIZE)
     n = o.shape[0]
-    if state is None:
-        state = np.zeros((n, feedforward.state_size))
-        starts = np.ones(n, dtype=bool)
-    state = np.array(state, dtype=np.float64).reshape(n, feedforward.state_size)
-    starts = np.zeros(n, dtype=bool) if starts is None else np.broadcast_to(np.asarray(starts, bool), (n,)).copy()
+    if state is None and starts is None:
+        u_ff, new_state = feedforward.predict(o)
+    else:
+        if state is None:
+            state = np.zeros((n, feedforward.state_size))
+            starts = np.ones(n, dtype=bool)
+        state = np.array(state, dtype=np.float64).reshape(n, feedforward.state_size)
+        starts = np.zeros(n, dtype=bool) if starts is None else np.broadcast_to(np.asarray(starts, bool), (n,)).copy()
+        u_ff, new_state = feedforward.predict(o, state=state, episode_start=starts)
     # The controller plans on an episode start and then advances its step counter; read the state the command
     # belongs to (after the planning, before the advance) for the plan features.
-    u_ff, new_state = feedforward.predict(o, state=state, episode_start=starts)
     before = new_state.copy()
     before[:, 0] -= 1.0
     u_ff = np.asarray(u_ff, dtype=np.float64).reshape(n)
@@ -156,11 +160,9 @@ class ResidualPredictor:
     in, crane actions out; the feed-forward's plan travels in the SB3 ``state`` (one row per env).
     (``FeedforwardResidual``'s ``residual_penalty`` is a training-time price: it has no part here.)"""
 
-    def __init__(self, feedforward: str = "zv_fast", residual_scale: float = 0.5, *,
-                 max_acceleration=0.5, max_speed=1.2, control_dt=0.1):
+    def __init__(self, feedforward: str = "zv_fast", residual_scale: float = 0.5, **limits):
         self.feedforward_name = str(feedforward)
-        self.feedforward = make_feedforward(self.feedforward_name, max_acceleration=max_acceleration,
-                                            max_speed=max_speed, control_dt=control_dt)
+        self.feedforward = make_feedforward(self.feedforward_name, **limits)
         self.residual_scale = _check_scale(residual_scale)
 
     @classmethod
