@@ -123,7 +123,7 @@ def test_structured_solve_equals_dense_solve_of_the_derived_system(n_modes):
     xc, vc, ac, y, dy, _ = random_state(rng, p)
     ddy_dense = acc(de.param_values(p), xc, vc, ac, y, dy)
     ddy = np.zeros(n_modes + 2)
-    model.initial_acceleration(p.packed(), xc, vc, ac, y.copy(), dy.copy(), ddy, np.zeros(model.work_size(n_modes)))
+    model.initial_acceleration(p.packed(), xc, vc, ac, p.rope_length, 0.0, 0.0, 0.0, y.copy(), dy.copy(), ddy, np.zeros(model.work_size(n_modes)))
     np.testing.assert_allclose(ddy, ddy_dense, rtol=1e-8, atol=1e-10 * np.abs(ddy_dense).max())
 
 

@@ -607,8 +607,9 @@ def _kernel_run(p, prof, t_end, dt, theta0):
     steps = a_seg.shape[0]
     out_y, out_dy, out_ddy = (np.empty((steps + 1, m)) for _ in range(3))
     iters = np.zeros(steps + 1, dtype=np.int64)
-    done = simulate_kernel(p.packed(), x, v, a_seg, dt, 0.25, 0.5, 1e-10, 25, y, dy, ddy, out_y, out_dy, out_ddy,
-                           iters)
+    lengths, zeros = np.full(steps + 1, p.rope_length), np.zeros(steps + 1)
+    done = simulate_kernel(p.packed(), x, v, a_seg, lengths, zeros, zeros, zeros, dt, 0.25, 0.5, 1e-10, 25, y, dy,
+                           ddy, out_y, out_dy, out_ddy, iters)
     return done, steps, (int(iters[done + 1]) if done < steps else 0), out_y[:done + 1], out_ddy[:done + 1]
 
 

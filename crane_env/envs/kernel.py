@@ -215,11 +215,11 @@ def _substeps(p, n, s, cmd, st, ctrl, wk):
         v = s[S_V]
         a = _limits(cmd, x, v, dt, st)
         if a != s[S_A]:
-            initial_acceleration(p, x, v, a, y, dy, ddy, wk)
+            initial_acceleration(p, x, v, a, p[P_ROPE], 0.0, 0.0, 0.0, y, dy, ddy, wk)
         x_new = x + v * dt + 0.5 * a * dt * dt
         v_new = v + a * dt
         x_new = max(min(x_new, st[SET_RAIL_HI]), st[SET_RAIL_LO])
-        it = newmark_substep(p, x_new, v_new, a, y, dy, ddy, dt, beta, gamma, tol, max_iter, wk)
+        it = newmark_substep(p, x_new, v_new, a, p[P_ROPE], 0.0, 0.0, 0.0, y, dy, ddy, dt, beta, gamma, tol, max_iter, wk)
         if it < 0:
             return it, iters_max, swing_int, defl_int, cabin_int
         iters_max = max(iters_max, it)
@@ -359,7 +359,7 @@ def env_reset_one(b, pk, state, settings, episode, out, obs, flags, work, start,
     s[S_V] = 0.0
     s[S_A] = 0.0
     static_state(p, start, swing_angle, y, dy)
-    initial_acceleration(p, start, 0.0, 0.0, y, dy, ddy, wk)
+    initial_acceleration(p, start, 0.0, 0.0, p[P_ROPE], 0.0, 0.0, 0.0, y, dy, ddy, wk)
     ep[EP_PREV_ERROR] = abs(ep[EP_TARGET] - start)
     ep[EP_STEP] = 0.0
     ep[EP_DELIVERED] = 0.0

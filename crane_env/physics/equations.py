@@ -11,18 +11,22 @@ Generalised coordinates, for N beam modes (n = N + 2 in all)::
   the spring force k_d r accurate for very stiff suspensions.
 
 The trolley moves on a prescribed path x_c(t) with velocity v_c and a piecewise-constant acceleration a_c; it is
-a kinematic input, not a coordinate.  The residual R(y, y', y'') = 0 of the equations of motion is, with
-phi = sin(i pi x_c / l_b), phi' and phi'' its x-derivatives at the trolley, d = sin(i pi x_d / l_b), M_t and M_p
-the trolley+payload and payload masses on the girder, and u = d^2 w(x_c(t), t)/dt^2 the trolley's vertical
-acceleration::
+a kinematic input, not a coordinate.  So is the pendulum length l(t) (hoisting: rate l', acceleration l''), and
+a horizontal force F(t) on the payload enters as f = F / m_p (m_p the whole payload mass).  The residual
+R(y, y', y'') = 0 of the equations of motion is, with phi = sin(i pi x_c / l_b), phi' and phi'' its x-derivatives
+at the trolley, d = sin(i pi x_d / l_b), M_t and M_p the trolley+payload and payload masses on the girder, and
+u = d^2 w(x_c(t), t)/dt^2 the trolley's vertical acceleration::
 
     u    = phi.q'' + 2 v_c phi'.q' + (a_c phi' + v_c^2 phi'').q
-    R_q  = M_b q'' + C q' + K q + phi [M_t (u - g) - M_p l (sin th th'' + cos th th'^2)] + d m_d (d.q'' + r'' - g)
-    R_th = l th'' + a_c cos th + (g - u) sin th
+    R_q  = M_b q'' + C q' + K q + phi [M_t (u - g) - M_p l (sin th th'' + cos th th'^2)
+                                        + M_p (l'' cos th - 2 l' th' sin th)] + d m_d (d.q'' + r'' - g)
+    R_th = l th'' + 2 l' th' + a_c cos th + (g - u) sin th - f cos th
     R_r  = m_d (d.q'' + r'' - g) + c_d r' + k_d r
 
-``nonlinear=False`` (paper §4.4) drops the swing's coupling to the beam: the pendulum term in R_q is removed and
-R_th = l th'' + a_c + g th.  Without a cabin (m_d = 0) the cabin row is r'' = 0.
+(docs/model.md derives them; with l' = l'' = f = 0 they are the paper's crane and the code computes exactly the same
+numbers as before hoisting existed.)  ``nonlinear=False`` (paper §4.4) drops the swing's coupling to the beam: the
+pendulum term in R_q is removed (the hoist's vertical load M_p l'' stays) and R_th = l th'' + 2 l' th' + a_c +
+g th - f.  Without a cabin (m_d = 0) the cabin row is r'' = 0.
 
 Every function takes the packed parameter vector of :meth:`CraneParams.packed` and works on one crane; the
 drivers in :mod:`crane_env.envs.kernel` loop them over a batch.
@@ -47,7 +51,6 @@ from .params import (
     P_NMODES,
     P_NONLINEAR,
     P_PAYLOAD,
-    P_ROPE,
     P_TROLLEY,
     CraneParams,
     static_modal_coordinate,
@@ -94,8 +97,10 @@ def work_size(n):
 
 
 @cached_njit(inline="always")
-def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta, cached=False):
-    """Residual R at (y, dy, ddy) into ``res``, and the Newton correction delta = -J^-1 R into ``delta``.
+def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, cached=False):
+    """Residual R at (y, dy, ddy) into ``res``, and the Newton correction delta = -J^-1 R into ``delta``, with
+    the trolley at (x_c, v_c, a_c), the pendulum length l = lp with rate lpd and acceleration lpdd, and the force
+    per payload mass fp = F / m_p on the payload.
 
     J = dR/dddy along the Newmark path (dy = dy* + cv ddy, y = y* + cx ddy): with cv = gamma dt, cx = beta dt^2 it
     is Newmark's effective matrix; with cv = cx = 0 it is the mass matrix.  J is diagonal plus low rank, so the
@@ -104,7 +109,6 @@ def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta,
     mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
     mp = pk[P_PAYLOAD]
     md = pk[P_CABIN]
-    lp = pk[P_ROPE]
     g = pk[P_G]
     kd = pk[P_KD]
     cd = pk[P_CD]
@@ -139,16 +143,19 @@ def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta,
     if nonlinear:
         st = math.sin(th)
         ct = math.cos(th)
-        pend = -mp * lp * (st * thdd + ct * thd * thd)
-        sq = -mp * lp * (st + cx * (ct * thdd - st * thd * thd) + cv * 2.0 * ct * thd)
-        res[n] = lp * thdd + ac * ct + (g - u) * st
-        jtt = lp + cx * (-ac * st + (g - u) * ct)
+        # Each hoisting / force term is added last, so that with l' = l'' = f = 0 every number is the same as
+        # without them, bit for bit (x + 0.0 == x).
+        pend = -mp * lp * (st * thdd + ct * thd * thd) + mp * (lpdd * ct - 2.0 * lpd * thd * st)
+        sq = (-mp * lp * (st + cx * (ct * thdd - st * thd * thd) + cv * 2.0 * ct * thd)
+              - mp * (lpdd * st * cx + 2.0 * lpd * (cv * st + cx * ct * thd)))
+        res[n] = lp * thdd + ac * ct + (g - u) * st + 2.0 * lpd * thd - fp * ct
+        jtt = lp + cx * (-ac * st + (g - u) * ct + fp * st) + cv * 2.0 * lpd
         st_eff = st
     else:
-        pend = 0.0
+        pend = mp * lpdd
         sq = 0.0
-        res[n] = lp * thdd + ac + g * th
-        jtt = lp + cx * g
+        res[n] = lp * thdd + ac + g * th + 2.0 * lpd * thd - fp
+        jtt = lp + cx * g + cv * 2.0 * lpd
         st_eff = 0.0
 
     load = mt * (u - g) + pend
@@ -206,8 +213,9 @@ def _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta,
 
 
 @cached_njit(inline="always")
-def initial_acceleration(pk, xc, vc, ac, y, dy, ddy, work):
-    """Solve the equations of motion for ddy at the state (y, dy) and trolley kinematics (x_c, v_c, a_c).
+def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work):
+    """Solve the equations of motion for ddy at the state (y, dy), trolley kinematics (x_c, v_c, a_c), pendulum
+    length, rate and acceleration (lp, lpd, lpdd) and force per payload mass fp.
 
     R is linear in ddy at a fixed state, so one solve with the mass matrix is exact.  Writes ``ddy`` in place.
     """
@@ -218,14 +226,15 @@ def initial_acceleration(pk, xc, vc, ac, y, dy, ddy, work):
     delta = work[base + m:base + 2 * m]
     for i in range(m):
         ddy[i] = 0.0
-    _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, 0.0, 0.0, work, res, delta)
+    _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, 0.0, 0.0, work, res, delta)
     for i in range(m):
         ddy[i] = delta[i]
 
 
 @cached_njit(inline="always")
-def newmark_substep(pk, xc, vc, ac, y, dy, ddy, dt, beta, gamma, tol, max_iter, work):
-    """One Newmark step of the crane to a trolley state (x_c, v_c, a_c) at the end of the step.
+def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gamma, tol, max_iter, work):
+    """One Newmark step of the crane to a trolley state (x_c, v_c, a_c), pendulum length (lp, lpd, lpdd) and
+    payload force per mass fp at the end of the step.
 
     On entry (y, dy, ddy) is the state at the start; on return, the state at the end.  The nonlinear equations
     are solved by Newton's method until max|delta ddy| <= tol (max|ddy| + 1 m/s^2).  Returns the number of
@@ -243,7 +252,7 @@ def newmark_substep(pk, xc, vc, ac, y, dy, ddy, dt, beta, gamma, tol, max_iter, 
     cv = gamma * dt
     for it in range(1, max_iter + 1):
         newmark_correct(y_pred, dy_pred, ddy, dt, beta, gamma, y, dy)
-        _residual_and_solve(pk, n, xc, vc, ac, y, dy, ddy, cv, cx, work, res, delta, it > 1)
+        _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, it > 1)
         amax = 0.0
         dmax = 0.0
         for i in range(m):
@@ -282,10 +291,17 @@ def midspan_shape(n_modes: int) -> np.ndarray:
 
 
 def eom_residual(params: CraneParams, trolley_position: float, trolley_velocity: float, trolley_acceleration: float,
-             y, dy, ddy) -> np.ndarray:
+                 y, dy, ddy, *, rope_length: float | None = None, rope_rate: float = 0.0,
+                 rope_acceleration: float = 0.0, payload_force: float = 0.0) -> np.ndarray:
     """The residual R(y, dy, ddy) of the equations of motion (see the module docstring), as a new array: zero on
-    a solution.  (Not the residual policy, nor the residual swing of the evaluation metrics.)"""
+    a solution.  (Not the residual policy, nor the residual swing of the evaluation metrics.)
+
+    ``rope_length`` l [m] (default ``params.rope_length``), ``rope_rate`` l' [m/s] and ``rope_acceleration``
+    l'' [m/s^2]: the pendulum length while hoisting; ``payload_force`` F [N]: horizontal force on the payload
+    (+x)."""
     pk = params.packed()
+    lp = params.rope_length if rope_length is None else float(rope_length)
+    fp = _force_per_mass(params, payload_force, "eom_residual")
     n = params.n_modes
     y = np.ascontiguousarray(y, dtype=float)
     dy = np.ascontiguousarray(dy, dtype=float)
@@ -296,14 +312,31 @@ def eom_residual(params: CraneParams, trolley_position: float, trolley_velocity:
     res = np.zeros(n + 2)
     delta = np.zeros(n + 2)
     _residual_and_solve(pk, n, float(trolley_position), float(trolley_velocity), float(trolley_acceleration),
-                        y, dy, ddy, 0.0, 0.0, work, res, delta)
+                        lp, float(rope_rate), float(rope_acceleration), fp, y, dy, ddy, 0.0, 0.0, work, res, delta)
     return res
 
 
-def energy(params: CraneParams, trolley_position: float, trolley_velocity: float, y, dy) -> float:
-    """Total mechanical energy T + V [J] (gravity potential zero at the undeflected configuration).
+def _force_per_mass(params: CraneParams, force, owner: str):
+    """F / m_p [m/s^2] for a horizontal force F [N] (scalar or array) on the payload; a force on a payload of no
+    mass is an error (it would accelerate it infinitely)."""
+    f = np.asarray(force, dtype=float)
+    if not np.all(np.isfinite(f)):
+        raise ValueError(f"{owner}: payload_force must be finite [N]")
+    if params.payload_mass <= 0.0:
+        if np.any(f != 0.0):
+            raise ValueError(f"{owner}: payload_force needs payload_mass > 0 kg (a force on a massless payload)")
+        return f * 0.0 if f.ndim else 0.0
+    out = f / params.payload_mass
+    return out if f.ndim else float(out)
 
-    Conserved when the trolley is parked and all damping is zero."""
+
+def energy(params: CraneParams, trolley_position: float, trolley_velocity: float, y, dy, *,
+           rope_length: float | None = None, rope_rate: float = 0.0) -> float:
+    """Total mechanical energy T + V [J] (gravity potential zero at the undeflected configuration), with the
+    pendulum length ``rope_length`` [m] (default ``params.rope_length``) changing at ``rope_rate`` [m/s].
+
+    Conserved when the trolley is parked, the rope length constant and all damping zero; while hoisting it
+    changes by the hoist's work (docs/model.md)."""
     p = params
     n = p.n_modes
     y = np.asarray(y, dtype=float)
@@ -317,11 +350,14 @@ def energy(params: CraneParams, trolley_position: float, trolley_velocity: float
     th, thd = y[n], dy[n]
     r, rd = y[n + 1], dy[n + 1]
     mc, mp, md = p.girder_trolley_mass, p.girder_payload_mass, p.cabin_mass
-    lp, g = p.rope_length, p.gravity
+    lp = p.rope_length if rope_length is None else float(rope_length)
+    lpd = float(rope_rate)
+    g = p.gravity
     vc = trolley_velocity
     uc = phi @ qd + vc * (dphi @ q)  # vertical velocity of the trolley
     kinetic = 0.5 * p.modal_mass * (qd @ qd) + 0.5 * mc * (vc**2 + uc**2)
-    kinetic += 0.5 * mp * ((vc + lp * np.cos(th) * thd) ** 2 + (uc - lp * np.sin(th) * thd) ** 2)
+    kinetic += 0.5 * mp * ((vc + lpd * np.sin(th) + lp * np.cos(th) * thd) ** 2
+                           + (uc + lpd * np.cos(th) - lp * np.sin(th) * thd) ** 2)
     kinetic += 0.5 * md * (dvec @ qd + rd) ** 2
     potential = 0.5 * np.sum(p.modal_stiffness * q**2) - (mc + mp) * g * (phi @ q) - mp * g * lp * np.cos(th)
     potential += 0.5 * p.cabin_stiffness * r**2 - md * g * (dvec @ q + r)

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import checks
 from ._jit import cached_njit
-from .equations import initial_acceleration, midspan_shape, newmark_substep, static_state, work_size
+from .equations import _force_per_mass, initial_acceleration, midspan_shape, newmark_substep, static_state, work_size
 from .newmark import NewmarkConvergenceError
 from .params import P_NMODES, CraneParams, check_time_step
 
@@ -22,28 +22,32 @@ __all__ = ["SimulationResult", "simulate", "trolley_grid"]
 
 
 @cached_njit
-def simulate_kernel(pk, xs, vs, accs, dt, beta, gamma, tol, max_iter, y, dy, ddy, out_y, out_dy, out_ddy,
-                    out_iters):
-    """Run the prescribed trolley motion: step k moves it from (xs[k], vs[k]) to (xs[k+1], vs[k+1]) with the
-    constant acceleration accs[k].  Where accs changes, the acceleration state is re-solved at the start of the
-    step (the forcing is discontinuous there), which keeps Newmark second order.  Returns the number of steps
-    completed (len(accs) on success) and writes each step's state into the out arrays (row 0: initial)."""
+def simulate_kernel(pk, xs, vs, accs, ls, lds, ldds, fps, dt, beta, gamma, tol, max_iter, y, dy, ddy, out_y, out_dy,
+                    out_ddy, out_iters):
+    """Run the prescribed trolley motion and rope length: step k moves the trolley from (xs[k], vs[k]) to
+    (xs[k+1], vs[k+1]) with the constant acceleration accs[k], and the pendulum length from (ls[k], lds[k]) to
+    (ls[k+1], lds[k+1]) with the constant acceleration ldds[k]; fps[k] is the force per payload mass on the payload
+    at t_k.  Where accs or ldds changes, the acceleration state is re-solved at the start of the step (the forcing
+    is discontinuous there), which keeps Newmark second order.  Returns the number of steps completed (len(accs)
+    on success) and writes each step's state into the out arrays (row 0: initial)."""
     n = int(pk[P_NMODES])
     m = n + 2
     work = np.zeros(work_size(n))
     n_steps = accs.shape[0]
-    initial_acceleration(pk, xs[0], vs[0], accs[0], y, dy, ddy, work)
+    initial_acceleration(pk, xs[0], vs[0], accs[0], ls[0], lds[0], ldds[0], fps[0], y, dy, ddy, work)
     for i in range(m):
         out_y[0, i] = y[i]
         out_dy[0, i] = dy[i]
         out_ddy[0, i] = ddy[i]
     out_iters[0] = 0
     for k in range(n_steps):
-        if k > 0 and abs(accs[k] - accs[k - 1]) > 1e-12 * (abs(accs[k]) + 1e-6):  # a corner of the profile
-            initial_acceleration(pk, xs[k], vs[k], accs[k], y, dy, ddy, work)
+        if k > 0 and (abs(accs[k] - accs[k - 1]) > 1e-12 * (abs(accs[k]) + 1e-6)
+                      or abs(ldds[k] - ldds[k - 1]) > 1e-12 * (abs(ldds[k]) + 1e-6)):  # a corner of a profile
+            initial_acceleration(pk, xs[k], vs[k], accs[k], ls[k], lds[k], ldds[k], fps[k], y, dy, ddy, work)
             for i in range(m):
                 out_ddy[k, i] = ddy[i]
-        it = newmark_substep(pk, xs[k + 1], vs[k + 1], accs[k], y, dy, ddy, dt, beta, gamma, tol, max_iter, work)
+        it = newmark_substep(pk, xs[k + 1], vs[k + 1], accs[k], ls[k + 1], lds[k + 1], ldds[k], fps[k + 1], y, dy,
+                             ddy, dt, beta, gamma, tol, max_iter, work)
         if it < 0:
             out_iters[k + 1] = it
             return k
@@ -66,7 +70,10 @@ class SimulationResult:
         modal_coordinates q [m], shape (steps + 1, N); cabin_displacement [m, down, absolute: w(x_d) + r];
         cabin_relative_displacement r [m, spring stretch, cabin relative to its attachment, incl. the static
         m_d g / k_d]; cabin_acceleration [m/s^2, down, absolute]; newton_iterations per step;
-        y, dy, ddy: the full generalised state (q, theta, r).
+        y, dy, ddy: the full generalised state (q, theta, r);
+        rope_length l [m], rope_rate l' [m/s], rope_acceleration l'' [m/s^2]: the pendulum length (constant
+        ``params.rope_length`` without ``hoist``); payload_force F [N, +x] on the payload (zero without
+        ``payload_force``).
     """
 
     params: CraneParams
@@ -86,10 +93,19 @@ class SimulationResult:
     y: np.ndarray
     dy: np.ndarray
     ddy: np.ndarray
+    rope_length: np.ndarray
+    rope_rate: np.ndarray
+    rope_acceleration: np.ndarray
+    payload_force: np.ndarray
 
     @property
     def dt(self) -> float:
         return float(self.t[1] - self.t[0])
+
+    @property
+    def payload_position(self) -> np.ndarray:
+        """Horizontal payload position x_c + l sin theta [m]."""
+        return self.trolley_position + self.rope_length * np.sin(self.swing_angle)
 
     def deflection_at(self, x: float) -> np.ndarray:
         """Beam deflection w(x, t) [m, down] at position x."""
@@ -141,9 +157,51 @@ def _initial_vector(name: str, value, m: int, n: int) -> np.ndarray:
     return arr
 
 
+def hoist_grid(params: CraneParams, hoist, t: np.ndarray, dt: float):
+    """The pendulum length on the time grid: (l, l', l''_segment), from a ``hoist`` profile (``position(t)`` =
+    length [m], ``velocity(t)`` = its rate) or constant ``params.rope_length`` for ``hoist=None``.  The profile
+    must start at ``params.rope_length``, stay in CraneParams' rope range, and ``dt`` must resolve the swing at
+    its shortest length."""
+    steps = t.shape[0] - 1
+    if hoist is None:
+        return np.full(steps + 1, params.rope_length), np.zeros(steps + 1), np.zeros(steps)
+    for name in ("position", "velocity"):
+        if not callable(getattr(hoist, name, None)):
+            raise TypeError(f"simulate: hoist must be a profile with position(t) and velocity(t) (the rope length "
+                            f"[m] and its rate [m/s]), got {type(hoist).__name__}")
+    lengths = np.asarray(hoist.position(t), dtype=float)
+    rates = np.asarray(hoist.velocity(t), dtype=float)
+    if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(rates))):
+        raise ValueError("simulate: the hoist profile gave non-finite lengths or rates")
+    l0 = params.rope_length
+    if abs(lengths[0] - l0) > 1e-9 * max(1.0, l0):
+        raise ValueError(f"simulate: the hoist profile starts at {lengths[0]!r} m but params.rope_length = {l0!r} "
+                         f"m; they must be equal (the rope length at t = 0)")
+    low, high = 0.1, 100.0  # CraneParams' rope_length range
+    if lengths.min() < low or lengths.max() > high:
+        raise ValueError(f"simulate: the hoist profile's rope length must stay in [{low:g}, {high:g}] m, got "
+                         f"{lengths.min():.4g} .. {lengths.max():.4g} m")
+    check_time_step("simulate", f"dt (at the hoist's shortest rope, {lengths.min():.4g} m)", dt,
+                    params.replace(rope_length=float(lengths.min())))
+    return lengths, rates, np.diff(rates) / dt
+
+
+def force_grid(params: CraneParams, payload_force, t: np.ndarray):
+    """The horizontal payload force F(t) [N] on the grid and F / m_p [m/s^2] (zeros for ``payload_force=None``)."""
+    if payload_force is None:
+        zeros = np.zeros(t.shape[0])
+        return zeros, zeros.copy()
+    if not callable(payload_force):
+        raise TypeError(f"simulate: payload_force must be a callable t [s] -> F [N], got "
+                        f"{type(payload_force).__name__}")
+    force = np.array([float(payload_force(float(tk))) for tk in t])
+    return force, np.asarray(_force_per_mass(params, force, "simulate"), dtype=float)
+
+
 def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, initial_swing_angle: float = 0.0,
              initial_state: str = "static", initial_y=None, initial_dy=None, gamma: float = 0.5,
-             beta: float = 0.25, tol: float = 1e-10, max_iter: int = 25) -> SimulationResult:
+             beta: float = 0.25, tol: float = 1e-10, max_iter: int = 25, hoist=None,
+             payload_force=None) -> SimulationResult:
     """Simulate the crane while the trolley follows ``profile`` from t = 0 to ``t_end`` with time step ``dt``.
 
     Args:
@@ -164,6 +222,13 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
             ``initial_y`` replaces ``initial_state`` and ``initial_swing_angle``; the initial accelerations
             follow from the equations of motion.
         gamma, beta: Newmark parameters; tol, max_iter: Newton convergence per step.
+        hoist: the pendulum length as a profile like ``profile`` (``position(t)``: length [m], ``velocity(t)``:
+            its rate), e.g. ``TrapezoidalProfile(start=5.7, end=9.7, v_max=0.3, accel_time=1.0)`` lowers the
+            payload by 4 m from t = 0.  It must start at ``params.rope_length``.  Over each step the length
+            changes with the constant acceleration (l'(t+dt) - l'(t)) / dt, as the trolley does.  ``None``: the
+            length stays ``params.rope_length`` (the results are then bit for bit those without the argument).
+        payload_force: a callable t [s] -> F [N]: a horizontal force on the payload (+x), sampled at each time
+            step.  ``None``: no force.
 
     Raises:
         ValueError: for invalid arguments (naming the argument and its allowed range).  NewmarkConvergenceError: if a step does not converge (the
@@ -171,6 +236,8 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
     """
     t, x, v, a_seg = validated_grid("simulate", params, profile, t_end, dt, initial_state, initial_swing_angle,
                                     max_iter)
+    lengths, rates, l_seg = hoist_grid(params, hoist, t, float(dt))
+    force, force_per_mass = force_grid(params, payload_force, t)
     lb = params.beam_length
     pk = params.packed()
     n = params.n_modes
@@ -193,7 +260,7 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
     out_dy = np.empty((steps + 1, m))
     out_ddy = np.empty((steps + 1, m))
     iters = np.zeros(steps + 1, dtype=np.int64)
-    done = simulate_kernel(pk, x, v, a_seg, float(dt), float(beta), float(gamma), float(tol), int(max_iter),
+    done = simulate_kernel(pk, x, v, a_seg, lengths, rates, np.append(l_seg, 0.0), force_per_mass, float(dt), float(beta), float(gamma), float(tol), int(max_iter),
                            y, dy, ddy, out_y, out_dy, out_ddy, iters)
     if done < steps:
         raise NewmarkConvergenceError(
@@ -203,6 +270,9 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
     acc_hist = np.empty(steps + 1)
     acc_hist[:-1] = a_seg
     acc_hist[-1] = a_seg[-1] if steps else 0.0
+    l_acc = np.empty(steps + 1)
+    l_acc[:-1] = l_seg
+    l_acc[-1] = l_seg[-1] if steps else 0.0
     q = out_y[:, :n]
     shape_mid = midspan_shape(n)
     dvec = np.sin(params.mode_numbers * math.pi * params.cabin_position / lb)
@@ -213,5 +283,6 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
         midspan_deflection=q @ shape_mid, midspan_velocity=out_dy[:, :n] @ shape_mid,
         modal_coordinates=q.copy(), cabin_displacement=q @ dvec + r, cabin_relative_displacement=r.copy(),
         cabin_acceleration=out_ddy[:, :n] @ dvec + out_ddy[:, n + 1], newton_iterations=iters,
-        y=out_y, dy=out_dy, ddy=out_ddy,
+        y=out_y, dy=out_dy, ddy=out_ddy, rope_length=lengths, rope_rate=rates, rope_acceleration=l_acc,
+        payload_force=force,
     )
