@@ -14,7 +14,7 @@ Importing this package registers the environments with Gymnasium and does nothin
 from gymnasium.envs.registration import register, registry
 
 from .envs import LadleCraneEnv, LadleCraneVectorEnv
-from .envs.spec import RANDOMIZED_KWARGS
+from .envs.spec import FIELD_KWARGS, FIELD_MAX_EPISODE_STEPS, RANDOMIZED_KWARGS
 from .physics import (
     ConstantSpeedProfile,
     CraneParams,
@@ -31,6 +31,7 @@ from .physics import (
 )
 
 __all__ = [
+    "FIELD_KWARGS",
     "RANDOMIZED_KWARGS",
     "ConstantSpeedProfile",
     "CraneParams",
@@ -48,12 +49,13 @@ __all__ = [
     "zvd_shaper",
 ]
 
-for _id, _kwargs in (("LadleCrane-v0", {}), ("LadleCraneRandom-v0", dict(RANDOMIZED_KWARGS))):
+for _id, _kwargs, _steps in (("LadleCrane-v0", {}, 900), ("LadleCraneRandom-v0", dict(RANDOMIZED_KWARGS), 900),
+                             ("LadleCraneField-v0", dict(FIELD_KWARGS), FIELD_MAX_EPISODE_STEPS)):
     if _id not in registry:
         register(
             id=_id,
             entry_point="crane_env.envs.env:LadleCraneEnv",
             vector_entry_point="crane_env.envs.vector_env:LadleCraneVectorEnv",
-            max_episode_steps=900,
+            max_episode_steps=_steps,
             kwargs=_kwargs,
         )

@@ -17,6 +17,7 @@ from gymnasium.utils.seeding import np_random as seeded_rng
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import crane_env
+from crane_env.envs import spec
 from crane_env import (
     RANDOMIZED_KWARGS,
     CraneParams,
@@ -719,7 +720,21 @@ def test_env_docstring_observation_table_is_the_spec():
 
     table = _docstring_table(LadleCraneEnv.__doc__, "## Observation Space")
     assert table == observation_table()
-    assert len(table) == LadleCraneEnv().observation_space.shape[0]
+    assert [row[1] for row in table[:LadleCraneEnv().observation_space.shape[0]]] == list(spec.DEFAULT_OBSERVED)
+
+
+def test_env_docstring_arguments_table_names_every_argument():
+    """Every argument of EnvConfig is in the docstring's Arguments table (first column, comma-separated names)."""
+    import dataclasses
+
+    from crane_env.envs.config import EnvConfig
+
+    rows = _docstring_table(LadleCraneEnv.__doc__, "## Arguments")
+    named = {name.strip() for row in rows for name in row[0].split(",") if name.strip()}
+    weights = set(EnvConfig().reward_weights)
+    missing = [f.name for f in dataclasses.fields(EnvConfig) if f.init and f.name not in named | weights]
+    assert missing == []
+    assert {"progress_weight ... failure_penalty", "render_mode"} <= named
 
 
 def test_observation_is_bit_identical_to_the_formulas_of_the_shipped_policies():

@@ -346,7 +346,7 @@ def test_settle_reward_adds_its_documented_term():
         _, r0, _, _ = plain.step(a)
         _, r1, _, infos = shaped.step(a)
         info = infos[0]
-        lp = info["rope_length"]
+        lp = info["pendulum_length"]
         th_a = -math.atan(info["trolley_acceleration"] / 9.81)  # the still-hanging angle under acceleration
         amp = lp * math.sqrt((info["swing_angle"] - th_a) ** 2 + info["swing_rate"] ** 2 * lp / 9.81)
         err = abs(info["target"] - info["trolley_position"])
@@ -362,7 +362,7 @@ def test_settle_reward_swing_speed_scale_prices_swing_only_near_rest():
 
     everywhere = SettleReward(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0)
     at_rest = SettleReward(_dummy_vec(), settle_bonus=0.0, arrive_weight=0.0, swing_speed_scale=0.1)
-    info = {"rope_length": 5.7, "swing_angle": 0.02, "swing_rate": 0.0, "trolley_acceleration": 0.0,
+    info = {"pendulum_length": 5.7, "swing_angle": 0.02, "swing_rate": 0.0, "trolley_acceleration": 0.0,
             "trolley_position": 20.0, "target": 26.25}
     for v in (0.0, -0.05, 0.6):
         info["trolley_velocity"] = v

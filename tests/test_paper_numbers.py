@@ -89,7 +89,7 @@ def test_the_papers_all_zero_start_differs_from_equilibrium():
 
 
 def test_reconstruction_with_I_0128_reproduces_section_4_2_but_not_4_4():
-    """docs/model.md §12: I = 0.128 m^4 (Table 1's number for A), the cabin decoupled from the beam, the paper's
+    """docs/model.md §13: I = 0.128 m^4 (Table 1's number for A), the cabin decoupled from the beam, the paper's
     doubled damping and its all-zero start reproduce the §4.2 speed and damping studies to within 3% (and the
     trolley-mass study from equilibrium), but the same I puts the §4.4 case an order of magnitude below the
     paper, which Table 1's own I reproduces there."""

@@ -10,7 +10,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 
 import crane_env
-from crane_env.envs.kernel import F_STATUS, O_TH, OBS_SIZE
+from crane_env.envs.kernel import F_STATUS, O_TH
+from crane_env.envs.spec import OBS_SIZE
 from crane_env.envs.vector_env import INFO_KEYS, LadleCraneVectorEnv
 
 # Short episodes on short rails, with randomised rope, payload, target and swing: within 130 steps every kind of

@@ -136,12 +136,12 @@ def history_from_infos(infos, *, gravity: float = 9.81) -> EpisodeHistory:
     infos = list(infos)
     if len(infos) < 2:
         raise ValueError("history_from_infos: need the reset info and at least one step info")
-    missing = [k for k in _INFO_KEYS + ("target", "rope_length") if k not in infos[0]]
+    missing = [k for k in _INFO_KEYS + ("target", "pendulum_length") if k not in infos[0]]
     if missing:
         raise ValueError(f"history_from_infos: info dicts lack the keys {missing}")
     cols = {k: np.array([float(i[k]) for i in infos]) for k in _INFO_KEYS}
     t = cols.pop("time")
-    return EpisodeHistory(t=t, target=float(infos[-1]["target"]), rope_length=float(infos[-1]["rope_length"]),
+    return EpisodeHistory(t=t, target=float(infos[-1]["target"]), rope_length=float(infos[-1]["pendulum_length"]),
                           gravity=gravity, **cols)
 
 

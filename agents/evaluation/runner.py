@@ -76,7 +76,7 @@ def run_episode(controller, scenario: dict, *, env_kwargs: dict | None = None, c
         if terminated or truncated:
             break
     env.close()
-    hist = _history(np.array(rows, dtype=float).T, float(info["target"]), float(info["rope_length"]),
+    hist = _history(np.array(rows, dtype=float).T, float(info["target"]), float(info["pendulum_length"]),
                     env.episode_params.gravity)
     return hist, failure
 

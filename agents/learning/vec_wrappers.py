@@ -118,7 +118,7 @@ class SettleReward(VecEnvWrapper):
 
     def term(self, info: dict, dt: float) -> float:
         """The reward term for one step of length ``dt`` that ended in the state described by ``info``."""
-        lp = info["rope_length"]
+        lp = info["pendulum_length"]  # the true pendulum (rewards use the true state)
         th, thd = info["swing_angle"], info["swing_rate"]
         th_a = -math.atan(info["trolley_acceleration"] / self.gravity)
         amp = lp * math.hypot(th - th_a, thd * math.sqrt(lp / self.gravity))

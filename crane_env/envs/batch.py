@@ -3,6 +3,7 @@ rows of :mod:`crane_env.envs.kernel`), how both envs step them and read a crane'
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -26,12 +27,27 @@ from .kernel import (
     FLAGS,
     OUT,
     SET_AMAX,
+    SET_HISTORY,
+    SET_HOIST_AMAX,
+    SET_HOIST_CONTROL,
+    SET_HOIST_T0,
+    SET_HOIST_VMAX,
+    SET_JERK,
+    SET_KNOCK_DURATION,
+    SET_LATENCY,
     SET_MAX_STEPS,
+    SET_N_OBSERVED,
+    SET_NOISE,
     SET_OBS_OFFSET,
     SET_OBS_SCALE,
+    SET_OBS_SELECT,
+    SET_PERIOD,
     SET_POS_TOL,
     SET_RAIL_HI,
     SET_RAIL_LO,
+    SET_ROPE_HI,
+    SET_ROPE_LO,
+    SET_SENSORS,
     SET_TERMINATE,
     SET_VEL_TOL,
     SET_VMAX,
@@ -39,15 +55,18 @@ from .kernel import (
     STATE,
     STATUS_OK,
     S_A,
+    S_L,
+    S_LD,
     S_T,
     S_V,
     S_X,
     env_step_serial,
     failure_name,
+    sensor_size,
     state_size,
     work_array,
 )
-from .spec import OBS_SIZE, observation_scaling
+from .spec import N_QUANTITIES, QUANTITY_INDEX, QUANTITY_NAMES, observation_scaling
 
 __all__ = ["CraneBatch", "control_row", "settings_row"]
 
@@ -65,9 +84,23 @@ def settings_row(config: EnvConfig) -> np.ndarray:
     row[SET_VEL_TOL] = config.velocity_tolerance
     row[SET_MAX_STEPS] = config.max_episode_steps
     row[SET_TERMINATE] = 1.0 if config.terminate_on_delivery else 0.0
-    offsets, scales = observation_scaling(config.params.beam_length, config.max_speed)
-    row[SET_OBS_OFFSET:SET_OBS_OFFSET + OBS_SIZE] = offsets
-    row[SET_OBS_SCALE:SET_OBS_SCALE + OBS_SIZE] = scales
+    row[SET_HOIST_VMAX] = config.hoist_max_speed
+    row[SET_HOIST_AMAX] = config.hoist_max_acceleration
+    row[SET_ROPE_LO], row[SET_ROPE_HI] = config.rope_length_limits
+    row[SET_HOIST_T0] = config.hoist_start_time
+    row[SET_HOIST_CONTROL] = 1.0 if config.hoist_control else 0.0
+    row[SET_JERK] = math.inf if config.drive_jerk_limit is None else config.drive_jerk_limit
+    row[SET_KNOCK_DURATION] = config.knock_duration
+    row[SET_SENSORS] = 1.0 if config.sensors_active else 0.0
+    row[SET_HISTORY] = config.history_length
+    row[SET_N_OBSERVED] = len(config.observed)
+    offsets, scales = observation_scaling(config.params.beam_length, config.max_speed, QUANTITY_NAMES)
+    row[SET_OBS_OFFSET:SET_OBS_OFFSET + N_QUANTITIES] = offsets
+    row[SET_OBS_SCALE:SET_OBS_SCALE + N_QUANTITIES] = scales
+    row[SET_OBS_SELECT:SET_OBS_SELECT + len(config.observed)] = [QUANTITY_INDEX[n] for n in config.observed]
+    row[SET_NOISE:SET_NOISE + N_QUANTITIES] = config.noise_std
+    row[SET_LATENCY:SET_LATENCY + N_QUANTITIES] = config.latency_substeps
+    row[SET_PERIOD:SET_PERIOD + N_QUANTITIES] = config.period_substeps
     return row
 
 
@@ -86,10 +119,12 @@ def control_row(config: EnvConfig) -> np.ndarray:
 class CraneBatch:
     """The kernel arrays of ``size`` cranes configured by ``config`` (see :mod:`crane_env.envs.kernel`): ``pk``,
     ``state``, ``settings``, ``episode``, ``out``, ``obs``, ``flags``, ``work``, ``backup``, the commands ``cmd``
-    [m/s^2] and the shared ``ctrl`` and ``weights``.  Rows are put in place by :func:`crane_env.envs.resets.reset_row`."""
+    [m/s^2] (column 0: trolley, 1: hoist), the sensors' history ``sensors`` and the shared ``ctrl`` and ``weights``.
+    Rows are put in place by :func:`crane_env.envs.resets.reset_row`."""
 
     def __init__(self, config: EnvConfig, size: int):
         n = config.params.n_modes
+        self.config = config
         self.n_modes = n
         self.pk = np.zeros((size, packed_size(n)))
         self.state = np.zeros((size, state_size(n)))
@@ -97,15 +132,16 @@ class CraneBatch:
         self.episode = np.zeros((size, EPISODE.size))
         self.ctrl = control_row(config)
         self.weights = np.array(list(config.reward_weights.values()))
-        self.cmd = np.zeros(size)
-        self.obs = np.zeros((size, OBS_SIZE), dtype=np.float32)
+        self.cmd = np.zeros((size, 2))
+        self.obs = np.zeros((size, len(config.observed)), dtype=np.float32)
         self.out = np.zeros((size, OUT.size))
         self.flags = np.zeros((size, FLAGS.size), dtype=np.int64)
         self.work = work_array(size, n)
         self.backup = np.zeros_like(self.state)
+        self.sensors = np.zeros((size, sensor_size(config.history_length)))
         #: The arguments of kernel.env_step_serial / env_step_parallel, in order.
         self.kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
-                            self.obs, self.out, self.flags, self.work, self.backup)
+                            self.obs, self.out, self.flags, self.work, self.backup, self.sensors)
 
     def step(self, kernel=env_step_serial) -> None:
         """One control step of every crane at the commands in ``cmd``."""
@@ -150,4 +186,4 @@ class CraneBatch:
         return {"time": s[S_T], "trolley_position": s[S_X], "trolley_velocity": s[S_V],
                 "trolley_acceleration": s[S_A], "modal_coordinates": y[:n].copy(), "modal_velocities": dy[:n].copy(),
                 "modal_accelerations": ddy[:n].copy(), "swing_angle": y[n], "swing_rate": dy[n],
-                "cabin_relative_displacement": y[n + 1]}
+                "cabin_relative_displacement": y[n + 1], "pendulum_length": s[S_L], "pendulum_rate": s[S_LD]}

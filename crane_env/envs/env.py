@@ -31,7 +31,8 @@ class LadleCraneEnv(gym.Env):
 
     ## Action Space
     ``Box(-1, 1, (1,), float32)``: the trolley acceleration command as a fraction of ``max_acceleration``
-    (a_max, default 0.5 m/s^2).  Actions outside [-1, 1] are clipped; NaN or infinite actions raise ValueError.
+    (a_max, default 0.5 m/s^2); with ``hoist_control=True``, ``Box(-1, 1, (2,), float32)`` whose second entry
+    is the hoist acceleration command as a fraction of ``hoist_max_acceleration``.  Actions outside [-1, 1] are clipped; NaN or infinite actions raise ValueError.
     The command is held over the control period ``dt`` (zero-order hold).
 
     Limits: the trolley speed never exceeds ``max_speed`` (v_max, default 1.2 m/s): the acceleration is cut to
@@ -41,9 +42,11 @@ class LadleCraneEnv(gym.Env):
     rail end, commands towards it are ignored.  ``info["trolley_acceleration"]`` is the acceleration applied.
 
     ## Observation Space
-    ``Box(-100, 100, (9,), float32)``: entry k is (quantity_k - offset_k) / scale_k, clipped to +-100, with the
-    entries declared once in :data:`crane_env.envs.spec.OBSERVATION` (the compiled step encodes from them,
-    :func:`crane_env.envs.spec.decode_observation` decodes; a test checks this table against them):
+    ``Box(-100, 100, (n,), float32)``: the n quantities named by ``observed`` (default: the first nine below,
+    the observation of LadleCrane-v0), in this table's order.  Entry k is (quantity_k - offset_k) / scale_k,
+    clipped to +-100, with the quantities declared once in :data:`crane_env.envs.spec.QUANTITIES` (the compiled
+    step encodes from them, :func:`crane_env.envs.spec.decode_observation` decodes; a test checks this table
+    against them):
 
     | idx | observation        | unit  | definition                             | scale | offset |
     |-----|--------------------|-------|----------------------------------------|-------|--------|
@@ -55,7 +58,19 @@ class LadleCraneEnv(gym.Env):
     | 5   | midspan_deflection | m     | w(l_b/2), down, from the unloaded beam | 0.05  | 0      |
     | 6   | midspan_velocity   | m/s   | d w(l_b/2) / dt                        | 0.05  | 0      |
     | 7   | cabin_acceleration | m/s^2 | vertical cabin acceleration, down      | 1     | 0      |
-    | 8   | rope_length        | m     | l_p (varies under randomisation)       | 10    | 0      |
+    | 8   | rope_length        | m     | rope paid out, l_r (hoist encoder)     | 10    | 0      |
+    | 9   | rope_rate          | m/s   | d l_r / dt (hoist encoder)             | 0.2   | 0      |
+    | 10  | rope_target_error  | m     | target rope length - rope length       | 10    | 0      |
+    | 11  | payload_mass       | kg    | m_p (load cell)                        | 20000 | 0      |
+
+    Sensors: by default the observation is the true state.  ``sensor_noise`` ({quantity: std in its SI unit}),
+    ``sensor_latency`` ({quantity: s}) and ``sensor_period`` ({quantity: s}, default the control period) make it
+    what sensors report: every quantity is sampled every period (from the reset on), a sample is seen
+    ``latency`` later (before the first delayed sample arrives, the reset's), with Gaussian noise drawn once per
+    sample (a sample held over several control steps keeps its noise).  target_error and rope_target_error
+    follow from the measured trolley position and rope length.  Latencies and periods are whole multiples of
+    ``physics_dt``.  The noise comes from a key drawn from the env's ``np_random`` at each reset (same seed, same
+    noise).  ``info`` always carries the true state, and rewards and delivery use it.
 
     ## Rewards
     A sum of named terms (see :mod:`crane_env.envs.rewards`), each reported in ``info`` as ``reward_<name>``:
@@ -89,7 +104,8 @@ class LadleCraneEnv(gym.Env):
     Keyword arguments only, validated by :class:`crane_env.envs.config.EnvConfig` (which declares the defaults);
     each is also an attribute of the env (``env.max_speed``), with ``n_substeps``, ``max_episode_steps`` and
     ``reward_weights`` derived from them.  ``render_mode`` is the env's own.  A ``physics_dt`` that cannot resolve
-    the model (10 steps per swing period and per first beam mode period; 0.0374 s for Table 1) is rejected.
+    the model (10 steps per swing period and per first beam mode period; 0.0374 s for Table 1) is rejected, for
+    the shortest pendulum the randomisation, the hoist and the length offset allow too.
 
     | argument                                   | default          | meaning                               |
     |--------------------------------------------|------------------|---------------------------------------|
@@ -101,15 +117,54 @@ class LadleCraneEnv(gym.Env):
     | episode_time_limit                         | 90 s             | truncation                            |
     | terminate_on_delivery                      | True             |                                       |
     | position_tolerance, velocity_tolerance     | 0.02 m, 0.02 m/s | delivery test                         |
-    | initial_swing_angle                        | 0 rad            |                                       |
+    | initial_swing_angle, initial_swing_rate    | 0 rad, 0 rad/s   | payload's initial swing               |
     | rope_length_range, payload_mass_range,     | None             | (low, high) ranges of uniform         |
-    | target_range, initial_swing_range          |                  | randomisation at each reset           |
+    | target_range, initial_swing_range,         |                  | randomisation at each reset (m, kg,   |
+    | start_range, initial_swing_rate_range      |                  | m, rad, m, rad/s)                     |
     | progress_weight ... failure_penalty        | see rewards.py   | reward weights                        |
     | newton_tol, newton_max_iter                | 1e-10, 25        | Newton convergence per substep        |
+    | target_rope_length                         | None             | rope length [m] to hoist to (None:    |
+    |                                            |                  | keep the start length)                |
+    | target_rope_length_range                   | None             | (low, high) [m], drawn per episode    |
+    | hoist_probability                          | 1.0              | share of episodes that hoist when     |
+    |                                            |                  | target_rope_length_range is set       |
+    | hoist_max_speed, hoist_max_acceleration    | 0.15 m/s, 0.2    | the hoist's limits (m/s, m/s^2)       |
+    | rope_length_limits                         | (0.1, 100) m     | the hoist's travel limits (rope)      |
+    | hoist_start_time                           | 0 s              | when the automatic hoist move starts  |
+    | hoist_control                              | False            | True: a 2nd action commands the hoist |
+    | drive_delay, drive_delay_range             | 0 s, None        | the drive's dead time [s]             |
+    | drive_time_constant,                       | 0 s, None        | the drive's first-order lag [s]       |
+    | drive_time_constant_range                  |                  |                                       |
+    | drive_jerk_limit                           | None             | max rate of the drive output [m/s^3]  |
+    | observed                                   | None (9 above)   | names of the observed quantities      |
+    | sensor_noise, sensor_latency,              | None             | {quantity: std [SI]}, {quantity: s},  |
+    | sensor_period                              |                  | {quantity: s} (see Observation Space) |
+    | pendulum_length_offset,                    | 0 m, None        | pendulum length - rope length [m]     |
+    | pendulum_length_offset_range               |                  | (unknown to the controller)           |
+    | knock_rate                                 | 0 /s             | mean knocks per second (Poisson)      |
+    | knock_impulse_range                        | (200, 1500) N s  | impulse of a knock, random sign       |
+    | knock_duration                             | 0.2 s            | a knock pushes with J / duration      |
     | render_mode                                | None             | "human" or "rgb_array"                |
 
-    ``reset(options=...)`` accepts ``rope_length``, ``payload_mass``, ``target``, ``start`` and
-    ``initial_swing_angle`` to fix those values for one episode (overriding randomisation).
+    Field conditions (``LadleCraneField-v0`` turns them all on; with the defaults the crane is the paper's):
+
+    * hoisting: the rope length l_r changes from its start (``params.rope_length`` or ``rope_length_range``) to
+      ``target_rope_length`` on a trapezoidal move at the hoist's limits from ``hoist_start_time``, while the
+      trolley travels; with ``hoist_control`` the action's 2nd entry commands the hoist acceleration (/
+      ``hoist_max_acceleration``), cut by the hoist's speed limit and travel limits as the trolley's.  Delivery
+      then also needs the rope at its target length (within ``position_tolerance``) and still.
+    * the drive: the trolley takes the command delayed by ``drive_delay`` and through a first-order lag of
+      ``drive_time_constant`` (exact mean over each physics substep), then rate-limited by ``drive_jerk_limit``,
+      then cut by the speed and rail limits.  ``info["drive_acceleration"]`` is the drive's output,
+      ``info["trolley_acceleration"]`` what the trolley does.
+    * the pendulum length is the rope length plus ``pendulum_length_offset`` (hook block, rigging, the ladle's
+      centre of mass); the rope_length observation is the hoist encoder's, the physics uses the pendulum.
+    * knocks: horizontal force pulses on the payload; ``info["payload_force"]`` [N].
+
+    ``reset(options=...)`` accepts ``rope_length``, ``payload_mass``, ``target``, ``start``,
+    ``initial_swing_angle``, ``initial_swing_rate``, ``target_rope_length``, ``pendulum_length_offset``,
+    ``drive_delay``, ``drive_time_constant`` and ``knocks`` (a sequence of (time [s], impulse [N s]) pairs) to fix
+    those values for one episode (overriding randomisation).
 
     ## Version History
     * v0: initial version.
@@ -127,8 +182,8 @@ class LadleCraneEnv(gym.Env):
                              f"{self.metadata['render_modes']} or None")
         self.render_mode = render_mode
         self.dt = self.control_dt
-        self.action_space = action_space()
-        self.observation_space = observation_space()
+        self.action_space = action_space(self.config.action_size)
+        self.observation_space = observation_space(len(self.config.observed))
         self._batch = CraneBatch(self.config, 1)
         # Row views read on every step (the batch's arrays never move).
         self._flags_row = self._batch.flags[0]
@@ -151,15 +206,20 @@ class LadleCraneEnv(gym.Env):
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64)
-        if a.size != 1:
-            raise ValueError(f"LadleCrane-v0: the action must have shape (1,), got shape {a.shape}")
-        u = float(a.reshape(-1)[0])
-        if not math.isfinite(u):
-            raise ValueError(f"LadleCrane-v0: the action must be finite, got {u!r} (NaN or infinite)")
+        size = self.config.action_size
+        if a.size != size:
+            raise ValueError(f"LadleCrane-v0: the action must have shape ({size},), got shape {a.shape}")
+        a = a.reshape(-1)
+        u = float(a[0])
+        if not math.isfinite(u) or (size == 2 and not math.isfinite(float(a[1]))):
+            raise ValueError(f"LadleCrane-v0: the action must be finite, got {a.tolist()!r} (NaN or infinite)")
         if self._not_steppable:
             raise RuntimeError(f"LadleCrane-v0: {self._not_steppable}")
         batch = self._batch
-        batch.cmd[0] = min(1.0, max(-1.0, u)) * self.max_acceleration
+        cmd = batch.cmd[0]
+        cmd[0] = min(1.0, max(-1.0, u)) * self.max_acceleration
+        if size == 2:
+            cmd[1] = min(1.0, max(-1.0, float(a[1]))) * self.hoist_max_acceleration
         env_step_serial(*batch.kernel_args)
         flags = self._flags_row
         terminated, truncated = bool(flags[F_TERMINATED]), bool(flags[F_TRUNCATED])
@@ -180,7 +240,6 @@ class LadleCraneEnv(gym.Env):
         info["delivered"] = delivered
         info["is_success"] = delivered
         info["target"] = self.episode_target
-        info["rope_length"] = self.episode_params.rope_length
         info["payload_mass"] = self.episode_params.payload_mass
         status = int(self._flags_row[F_STATUS])
         if status != STATUS_OK:

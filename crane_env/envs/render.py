@@ -95,7 +95,7 @@ class CraneRenderer:
         pygame.draw.rect(surf, (30, 80, 200), pygame.Rect(cx - 22, cy - 20, 44, 16))
         # rope and payload (rope drawn to scale)
         th = float(st["swing_angle"])
-        lp = p.rope_length
+        lp = float(st.get("pendulum_length", p.rope_length))
         bx, by = cx + lp * scale * math.sin(th), cy + lp * scale * math.cos(th)
         pygame.draw.line(surf, (0, 0, 0), (cx, cy), (bx, by), 2)
         radius = 8 + int(6 * min(1.0, p.payload_mass / 40000.0))

@@ -159,7 +159,7 @@ class _KernelChooser:
 
 # Info layout: the kernel's output columns as LadleCraneEnv infos name them (minus "reward"), then the rest.
 _OUT_INFO = [(name, k) for k, name in enumerate(OUT_NAMES) if name != "reward"]
-_EXTRA_KEYS = ("delivered", "is_success", "target", "rope_length", "payload_mass")
+_EXTRA_KEYS = ("delivered", "is_success", "target", "payload_mass")
 INFO_KEYS = tuple(name for name, _ in _OUT_INFO) + _EXTRA_KEYS  # physics_failure only on failure
 _INFO_COLS = [k for _, k in _OUT_INFO]
 _MASK_KEYS = tuple("_" + k for k in INFO_KEYS)
@@ -243,8 +243,8 @@ class LadleCraneVectorEnv(VectorEnv):
         self.episode_time_limit = config.episode_time_limit
         self.reward_weights = config.reward_weights
 
-        self.single_action_space = action_space()
-        self.single_observation_space = observation_space()
+        self.single_action_space = action_space(config.action_size)
+        self.single_observation_space = observation_space(len(config.observed))
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
@@ -256,7 +256,6 @@ class LadleCraneVectorEnv(VectorEnv):
         else:
             self._kernel = env_step_serial
         self._target = np.zeros(b)
-        self._rope = np.zeros(b)
         self._mass = np.zeros(b)
         self.episode_params = [config.params] * b
         self._rngs: list[np.random.Generator | None] = [None] * b
@@ -336,28 +335,29 @@ class LadleCraneVectorEnv(VectorEnv):
             reset_row(self._batch, i, episode)
             self.episode_params[i] = episode.params
             self._target[i] = episode.target
-            self._rope[i] = episode.params.rope_length
             self._mass[i] = episode.params.payload_mass
 
     # ---- step ------------------------------------------------------------------------------------------------
     def _check_actions(self, actions, ignore: np.ndarray | None) -> np.ndarray:
         b = self.num_envs
+        size = self.config.action_size
         try:
             a = np.asarray(actions, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"LadleCraneVectorEnv.step: actions must be a numeric array of shape ({b}, 1), got "
-                             f"{type(actions).__name__}") from None
-        if a.shape == (b, 1):
-            a = a[:, 0]
-        elif a.shape != (b,):
-            raise ValueError(f"LadleCraneVectorEnv.step: actions must have shape ({b}, 1) (or ({b},)) for "
+            raise ValueError(f"LadleCraneVectorEnv.step: actions must be a numeric array of shape ({b}, {size}), "
+                             f"got {type(actions).__name__}") from None
+        if size == 1 and a.shape == (b,):
+            a = a[:, None]
+        elif a.shape != (b, size):
+            also = f" (or ({b},))" if size == 1 else ""
+            raise ValueError(f"LadleCraneVectorEnv.step: actions must have shape ({b}, {size}){also} for "
                              f"num_envs = {b}, got shape {a.shape}")
-        finite = np.isfinite(a)
+        finite = np.isfinite(a).all(axis=1)
         if not finite.all():
             bad = ~finite if ignore is None else (~finite & ~ignore)
             if bad.any():
                 idx = np.flatnonzero(bad)
-                shown = ", ".join(f"{i}: {a[i]!r}" for i in idx[:10]) + (" ..." if idx.size > 10 else "")
+                shown = ", ".join(f"{i}: {a[i].tolist()!r}" for i in idx[:10]) + (" ..." if idx.size > 10 else "")
                 raise ValueError(f"LadleCraneVectorEnv.step: actions must be finite; env index "
                                  f"{idx.tolist()[:10]} got NaN or infinite values ({shown})")
         return a
@@ -374,10 +374,12 @@ class LadleCraneVectorEnv(VectorEnv):
                                "reset(options={'reset_mask': mask}) before stepping")
         a = self._check_actions(actions, resetting if any_resetting else None)
         batch = self._batch
-        cmd = batch.cmd
+        cmd = batch.cmd[:, :a.shape[1]]
         np.minimum(a, 1.0, out=cmd)
         np.maximum(cmd, -1.0, out=cmd)
-        cmd *= self.max_acceleration
+        cmd[:, 0] *= self.max_acceleration
+        if a.shape[1] == 2:
+            cmd[:, 1] *= self.config.hoist_max_acceleration
         if any_resetting:
             cmd[resetting] = 0.0  # stepped and then overwritten by the reset (cheaper than a masked kernel)
         batch.step(self._kernel)
@@ -418,7 +420,7 @@ class LadleCraneVectorEnv(VectorEnv):
         rows[O_ITERS] = rows[O_ITERS].astype(np.int64)
         delivered = batch.delivered
         values = [rows[k] for k in _INFO_COLS]
-        values += (delivered, delivered.copy(), self._target.copy(), self._rope.copy(), self._mass.copy())
+        values += (delivered, delivered.copy(), self._target.copy(), self._mass.copy())
         if mask is None:
             masks = np.ones((len(INFO_KEYS), b), dtype=np.bool_)
         else:

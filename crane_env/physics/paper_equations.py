@@ -348,5 +348,6 @@ def paper_simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3,
         swing_angle=out_y[:, n].copy(), swing_rate=out_dy[:, n].copy(), midspan_deflection=q @ mid,
         midspan_velocity=out_dy[:, :n] @ mid, modal_coordinates=q.copy(), cabin_displacement=out_y[:, n + 1].copy(),
         cabin_relative_displacement=out_y[:, n + 1] - wd, cabin_acceleration=out_ddy[:, n + 1].copy(),
-        newton_iterations=iters, y=out_y, dy=out_dy, ddy=out_ddy,
+        newton_iterations=iters, y=out_y, dy=out_dy, ddy=out_ddy, rope_length=np.full(steps + 1, params.rope_length),
+        rope_rate=np.zeros(steps + 1), rope_acceleration=np.zeros(steps + 1), payload_force=np.zeros(steps + 1),
     )

@@ -175,8 +175,8 @@ def hoist_grid(params: CraneParams, hoist, t: np.ndarray, dt: float):
         raise ValueError("simulate: the hoist profile gave non-finite lengths or rates")
     l0 = params.rope_length
     if abs(lengths[0] - l0) > 1e-9 * max(1.0, l0):
-        raise ValueError(f"simulate: the hoist profile starts at {lengths[0]!r} m but params.rope_length = {l0!r} "
-                         f"m; they must be equal (the rope length at t = 0)")
+        raise ValueError(f"simulate: the hoist profile starts at {float(lengths[0])!r} m but params.rope_length = "
+                         f"{l0!r} m; they must be equal (the rope length at t = 0)")
     low, high = 0.1, 100.0  # CraneParams' rope_length range
     if lengths.min() < low or lengths.max() > high:
         raise ValueError(f"simulate: the hoist profile's rope length must stay in [{low:g}, {high:g}] m, got "
@@ -260,7 +260,8 @@ def simulate(params: CraneParams, profile, t_end: float, dt: float = 1e-3, *, in
     out_dy = np.empty((steps + 1, m))
     out_ddy = np.empty((steps + 1, m))
     iters = np.zeros(steps + 1, dtype=np.int64)
-    done = simulate_kernel(pk, x, v, a_seg, lengths, rates, np.append(l_seg, 0.0), force_per_mass, float(dt), float(beta), float(gamma), float(tol), int(max_iter),
+    done = simulate_kernel(pk, x, v, a_seg, lengths, rates, np.append(l_seg, 0.0), force_per_mass, float(dt),
+                           float(beta), float(gamma), float(tol), int(max_iter),
                            y, dy, ddy, out_y, out_dy, out_ddy, iters)
     if done < steps:
         raise NewmarkConvergenceError(

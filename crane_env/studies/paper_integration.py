@@ -70,6 +70,8 @@ def paper_equation_effects(n_modes: int = 3, cabin_stiffness: float = 1e8, initi
     initial_state "static" (equilibrium) or "zero" (the paper's §3 start: every coordinate zero)."""
     from . import derivation as de
 
+    from . import paper_derivation as pd
+
     p = CraneParams(n_modes=n_modes, cabin_stiffness=cabin_stiffness)
     n = n_modes
     prof = paper_profile(1.2)
@@ -97,7 +99,7 @@ def paper_equation_effects(n_modes: int = 3, cabin_stiffness: float = 1e8, initi
         out["ours (sympy rows, scipy)"] = summary(t, mid @ Y[:n], dvec @ DD[:n] + DD[n + 1], Y[n + 1])
     if not paper:
         return out
-    P = de.paper_symbols(n)
+    P = pd.paper_symbols(n)
     z0 = y0.copy()
     if initial_state == "static":
         z0[n + 1] = dvec @ y0[:n] + stretch0  # the paper's z_d: absolute cabin displacement
@@ -107,7 +109,7 @@ def paper_equation_effects(n_modes: int = 3, cabin_stiffness: float = 1e8, initi
         "paper, x_c'' and damping corrected": ("corrected", "corrected"),
     }
     for name, (xc, dc) in variants.items():
-        rows = de.paper_printed_rows(n, xc_term=xc, damping_coefficient=dc)
+        rows = pd.paper_printed_rows(n, xc_term=xc, damping_coefficient=dc)
         t, Y, DD = integrate_rows(rows, P, P.y, P.dy, P.ddy, p, prof, t_end, z0, dy0)
         out[name] = summary(t, mid @ Y[:n], DD[n + 1], Y[n + 1] - dvec @ Y[:n])
     return out

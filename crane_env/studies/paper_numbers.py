@@ -151,7 +151,7 @@ def hypotheses() -> list[tuple[str, float, float | None]]:
 def reconstruction() -> dict:
     """The one set of assumptions we found that reproduces the paper's §4.2 deflections (also found independently
     in docs/paper-comparison.md): I = 0.128 m^4 (the number Table 1 prints for A), no cabin load on the beam (the
-    cabin decoupled, as eq. (2)'s reading of the cabin gives, section 11 item 3 of docs/model.md), the paper's
+    cabin decoupled, as eq. (2)'s reading of the cabin gives, section 12 item 3 of docs/model.md), the paper's
     doubled damping (2 xi) and its all-zero start.  Our peak midspan deflection [mm] for every §4.2 case, and
     what the same I gives for the §4.4 case (with its cabin)."""
     base = TABLE1.replace(beam_inertia=0.128, cabin_mass=0.0)
@@ -251,8 +251,9 @@ def bare_mode_decay(mode: int, damping_ratio: float, n_modes: int = 3, t_end: fl
     out_dy = np.empty_like(out_y)
     out_ddy = np.empty_like(out_y)
     iters = np.zeros(steps + 1, dtype=np.int64)
-    done = simulate_kernel(p.packed(), xs, vs, accs, dt, 0.25, 0.5, 1e-12, 25, y, dy, ddy, out_y, out_dy, out_ddy,
-                           iters)
+    lengths, zeros = np.full(steps + 1, p.rope_length), np.zeros(steps + 1)
+    done = simulate_kernel(p.packed(), xs, vs, accs, lengths, zeros, zeros, zeros, dt, 0.25, 0.5, 1e-12, 25, y, dy,
+                           ddy, out_y, out_dy, out_ddy, iters)
     if done != steps:
         raise RuntimeError("bare-beam run did not complete")
     t = dt * np.arange(steps + 1)
