@@ -37,10 +37,10 @@ OWNER = "LadleCraneEnv"
 MAX_SWING = 1.5
 #: |initial swing rate| at most [rad/s].
 MAX_SWING_RATE = 2.0
-#: Command slots of the drive's dead-time buffer (kernel.CMD_SLOTS); the dead time is at most CMD_SLOTS - 2
-#: control periods.
+#: Command slots of the drive's dead-time buffer (the kernel's episode row); the dead time is at most
+#: CMD_SLOTS - 2 control periods.
 CMD_SLOTS = 32
-#: Knocks per episode at most (kernel.MAX_KNOCKS).
+#: Knocks per episode at most (slots of the kernel's episode row).
 MAX_KNOCKS = 8
 #: Longest sensor latency or sample period [s].
 MAX_SENSOR_DELAY = 10.0
@@ -207,7 +207,7 @@ class EnvConfig:
         # drive
         longest = (CMD_SLOTS - 2) * self.control_dt
         put("drive_delay", checks.number(OWNER, "drive_delay", self.drive_delay, low=0.0, high=longest,
-                                         unit="s (at most 30 control periods)"))
+                                         unit=f"s (at most {CMD_SLOTS - 2} control periods)"))
         put("drive_delay_range", checks.pair(OWNER, "drive_delay_range", self.drive_delay_range, low=0.0,
                                              high=longest, unit="s"))
         put("drive_time_constant", checks.number(OWNER, "drive_time_constant", self.drive_time_constant, low=0.0,
@@ -231,8 +231,12 @@ class EnvConfig:
         if impulses is None:
             raise ValueError(f"{OWNER}.knock_impulse_range must be a (low, high) pair of impulses [N s], got None")
         put("knock_impulse_range", impulses)
-        put("knock_duration", checks.number(OWNER, "knock_duration", self.knock_duration, low=self.physics_dt,
-                                            high=10.0, unit="s (at least physics_dt)"))
+        duration = checks.number(OWNER, "knock_duration", self.knock_duration, low=self.physics_dt, high=10.0,
+                                 unit="s (at least physics_dt)")
+        if abs(duration / self.physics_dt - round(duration / self.physics_dt)) > 1e-9 * max(1.0, duration):
+            raise ValueError(f"{OWNER}.knock_duration = {self.knock_duration!r} s must be a whole multiple of "
+                             f"physics_dt = {self.physics_dt:g} s")
+        put("knock_duration", duration)
         self._check_pendulum_lengths()
         self._check_sensors(put)
 

@@ -7,19 +7,29 @@ Each crane b of a batch is a row of each of these arrays, whose fields are decla
 ==========  =================  ===================================================================================
 array       layout             contents
 ==========  =================  ===================================================================================
-pk          physics.params     the packed crane parameters of the episode (``CraneParams.packed()``)
-state       ``STATE``          time, trolley kinematics, then the generalised coordinates y, dy, ddy (N + 2 each)
-settings    ``SETTINGS``       fixed per env: limits, tolerances, step limit, observation offsets and scales
-episode     ``EPISODE``        the episode so far: target, start distance, previous error, step, delivered
+pk          physics.params     the packed crane parameters of the episode (``CraneParams.packed()``; its
+                               rope_length is the pendulum length at the start)
+state       ``STATE``          time, trolley kinematics, the pendulum length and its rate and acceleration, the
+                               drive's lag state and output, the force per payload mass on the payload, then the
+                               generalised coordinates y, dy, ddy (N + 2 each)
+cmd         (B, 2)             the commands [m/s^2]: trolley (column 0) and hoist (column 1, with hoist_control)
+settings    ``SETTINGS``       fixed per env: limits, tolerances, step limit, hoist limits, drive jerk limit, knock
+                               duration, observation offsets, scales and selection, sensor noise/latency/period
+episode     ``EPISODE``        the episode: target, start distance, previous error, step, delivered, rope start and
+                               target, length offset, payload mass, drive dead time and lag, noise key, knocks,
+                               the command history of the dead time
 out         ``OUT``            the physical outputs, the reward and its named terms (the env's info)
-obs         spec.OBSERVATION   the observation, float32
+obs         spec.QUANTITIES    the observed quantities (settings obs_select), float32
 flags       ``FLAGS``          terminated, truncated, physics status (int64)
 work        --                 Newton work space (``physics.equations.work_size``)
 backup      ``STATE``          the state before the step (restored on a physics failure)
+sensors     --                 the true quantities of the last ``history_length`` substeps (for latency and sample
+                               periods), then one scratch row (``sensor_size``)
 ==========  =================  ===================================================================================
 
 ``ctrl`` (``CONTROL``: substeps, Newmark settings, Newton tolerance) and ``weights`` (``rewards.WEIGHT_NAMES``)
-are shared by the batch.
+are shared by the batch.  Field conditions (docs/field_conditions.md) that are off cost a branch each: with all
+of them off the step computes exactly the numbers it did before they existed (tests/test_reference.py).
 """
 
 from __future__ import annotations
@@ -42,15 +52,11 @@ from ..physics.equations import (
 )
 from ..physics.layout import Layout
 from ..physics.params import P_HEADER, P_LB, P_NMODES, P_ROPE, quasi_static_midspan
+from .config import CMD_SLOTS, MAX_KNOCKS
 from .rewards import N_TERMS, REWARD_TERMS, reward_terms
 from .spec import N_QUANTITIES, OBS_BOUND, QUANTITY_INDEX, is_settled
 
 # ---- layouts ----------------------------------------------------------------------------------------------------
-#: Command slots kept for the drive's dead time (the longest dead time is CMD_SLOTS - 2 control periods).
-CMD_SLOTS = 32
-#: Knocks per episode at most.
-MAX_KNOCKS = 8
-
 STATE = Layout("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "pendulum_length",
                "pendulum_rate", "pendulum_acceleration", "drive_lag", "drive_output", "force_per_mass",
                arrays=("y", "dy", "ddy"))
@@ -105,7 +111,7 @@ SET_PERIOD = SETTINGS.index("period_substeps")
 
 EPISODE = Layout("target", "distance", "previous_error", "step", "delivered", "rope_start", "rope_target",
                  "length_offset", "payload_mass", "drive_active", "drive_delay_substeps", "drive_delay_fraction",
-                 "drive_time_constant", "noise_key", "knock_count", ("knock_time", MAX_KNOCKS),
+                 "drive_time_constant", "noise_key", "knock_count", ("knock_substep", MAX_KNOCKS),
                  ("knock_impulse", MAX_KNOCKS), ("command_history", CMD_SLOTS))
 EP_TARGET = EPISODE.index("target")
 EP_DISTANCE = EPISODE.index("distance")
@@ -122,7 +128,7 @@ EP_DELAY_FRACTION = EPISODE.index("drive_delay_fraction")
 EP_TAU = EPISODE.index("drive_time_constant")
 EP_NOISE_KEY = EPISODE.index("noise_key")
 EP_KNOCKS = EPISODE.index("knock_count")
-EP_KNOCK_T = EPISODE.index("knock_time")
+EP_KNOCK_T = EPISODE.index("knock_substep")
 EP_KNOCK_J = EPISODE.index("knock_impulse")
 EP_CMD = EPISODE.index("command_history")
 
@@ -333,14 +339,17 @@ def _trapezoid(t, start, end, v_max, a_max):
 
 
 @cached_njit(inline="always")
-def _knock_force(st, ep, t):
-    """The horizontal force [N] of the episode's knocks at time t: each knock (t_k, J_k) pushes with J_k / d over
-    [t_k, t_k + d), d = knock_duration (impulse J_k [N s])."""
+def _knock_force(st, ep, e, dt):
+    """The horizontal force [N] of the episode's knocks at the end of global substep e - 1 (time e dt): knock k
+    starts at substep index ep[knock_time + k] (its time rounded up to the grid) and pushes with J_k / d for the
+    d / dt substep ends from there (d = knock_duration, a whole number of substeps; impulse J_k [N s]).  Integer
+    indices, so a knock on the grid pushes for exactly d."""
     force = 0.0
     duration = st[SET_KNOCK_DURATION]
+    n_push = int(round(duration / dt))
     for k in range(int(ep[EP_KNOCKS])):
-        t_k = ep[EP_KNOCK_T + k]
-        if t_k <= t < t_k + duration:
+        first = int(ep[EP_KNOCK_T + k])
+        if first <= e < first + n_push:
             force += ep[EP_KNOCK_J + k] / duration
     return force
 
@@ -477,7 +486,7 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens):
             lpdd = 0.0
         fp_new = 0.0
         if knocks and ep[EP_MASS] > 0.0:
-            fp_new = _knock_force(st, ep, s[S_T] + dt) / ep[EP_MASS]
+            fp_new = _knock_force(st, ep, g + 1, dt) / ep[EP_MASS]
         if a != s[S_A] or lpdd != s[S_LDD]:
             initial_acceleration(p, x, v, a, lp, lpd, lpdd, s[S_FP], y, dy, ddy, wk)
         x_new = x + v * dt + 0.5 * a * dt * dt

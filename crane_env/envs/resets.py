@@ -118,14 +118,16 @@ def draw_episode(config: EnvConfig, rng: np.random.Generator, options: Mapping[s
     knocks = _draw_knocks(config, rng)
     noise_key = int(rng.integers(0, 2**52)) if np.any(config.noise_std > 0.0) else 0
 
-    rope = options.get("rope_length", rope)
+    limits = config.rope_length_limits
+    if "rope_length" in options:
+        rope = checks.number(OWNER, "reset options['rope_length']", options["rope_length"], low=limits[0],
+                             high=limits[1], unit="m (within rope_length_limits)")
     mass = options.get("payload_mass", mass)
     target = config.on_rails("target", options.get("target", target))
     start = config.on_rails("start", options.get("start", start))
     swing = config.swing("initial_swing_angle", options.get("initial_swing_angle", swing))
     swing_rate = checks.number(OWNER, "initial_swing_rate", options.get("initial_swing_rate", swing_rate),
                                low=-MAX_SWING_RATE, high=MAX_SWING_RATE, unit="rad/s")
-    limits = config.rope_length_limits
     rope_target = options.get("target_rope_length", rope_target)
     rope_target = rope if rope_target is None else checks.number(
         OWNER, "target_rope_length", rope_target, low=limits[0], high=limits[1], unit="m (within rope_length_limits)")
@@ -138,6 +140,9 @@ def draw_episode(config: EnvConfig, rng: np.random.Generator, options: Mapping[s
     if "knocks" in options:
         knocks = _knocks_option(options["knocks"])
     pendulum = rope + offset
+    if min(pendulum, rope_target + offset) < 0.1:
+        raise ValueError(f"{OWNER}.reset: the pendulum (rope {min(rope, rope_target):g} m + pendulum_length_offset "
+                         f"{offset:g} m) must be >= 0.1 m")
     if pendulum != p.rope_length or mass != p.payload_mass:
         p = p.replace(rope_length=pendulum, payload_mass=mass)
     asked = [k for k in ("rope_length", "target_rope_length", "pendulum_length_offset") if k in options]
@@ -172,7 +177,7 @@ def reset_row(batch: CraneBatch, i: int, episode: Episode) -> None:
     ep[EP_NOISE_KEY] = float(episode.noise_key)
     ep[EP_KNOCKS] = len(episode.knocks)
     for k, (t, j) in enumerate(episode.knocks):
-        ep[EP_KNOCK_T + k] = t
+        ep[EP_KNOCK_T + k] = math.ceil(t / h - 1e-9)  # the first substep end at or after t
         ep[EP_KNOCK_J + k] = j
     env_reset_one(i, batch.pk, batch.state, batch.settings, batch.episode, batch.out, batch.obs, batch.flags,
                   batch.work, batch.sensors, batch.ctrl, episode.start, episode.initial_swing_angle,
