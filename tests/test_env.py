@@ -819,3 +819,25 @@ def test_env_config_is_the_single_declaration_of_the_arguments():
     assert env.reward_weights == DEFAULT_WEIGHTS
     with pytest.raises(TypeError, match="unexpected keyword argument 'max_sped'"):
         LadleCraneEnv(max_sped=0.9)
+
+
+def test_substep_trace_equals_the_env_stepped_at_its_physics_step():
+    """record_substeps keeps every substep's outputs: the same numbers as an env whose control period is its
+    physics step (with the same held command), which records each step's info."""
+    from crane_env.envs.kernel import TRACE_NAMES
+
+    coarse = LadleCraneEnv(record_substeps=True, physics_dt=0.002, initial_swing_angle=0.02)
+    fine = LadleCraneEnv(control_dt=0.002, physics_dt=0.002, initial_swing_angle=0.02)
+    coarse.reset(seed=0)
+    fine.reset(seed=0)
+    with pytest.raises(RuntimeError, match="record_substeps"):
+        fine.substep_trace()
+    for k in range(12):
+        action = np.array([np.sin(0.5 * k)], np.float32)
+        coarse.step(action)
+        trace = coarse.substep_trace()
+        assert set(trace) == set(TRACE_NAMES) and all(v.shape == (50,) for v in trace.values())
+        for j in range(50):
+            info = fine.step(action)[4]
+            for name in TRACE_NAMES:
+                assert trace[name][j] == info[name], (k, j, name)

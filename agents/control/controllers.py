@@ -28,7 +28,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.linalg
 
-from crane_env.envs.spec import NOMINAL_MOVE, OBS_SIZE, decode_observation
+from crane_env.envs.spec import NOMINAL_MOVE, decode_observation, observed_names
 from crane_env.physics.checks import positive
 from crane_env.physics.params import CraneParams
 from crane_env.physics.profiles import SHAPERS, ShapedProfile, TrapezoidalProfile, fastest_shaped_ramp_time
@@ -69,25 +69,47 @@ class Controller:
         max_acceleration: a_max [m/s^2] of the env (the action is the acceleration / a_max).
         max_speed: v_max [m/s] of the env (the observation's speed is v / v_max).
         control_dt: the env's control period [s].
-        env: a LadleCraneEnv (or a wrapper of one) to read those three from instead.
+        beam_length: l_b [m] of the crane (to read trolley positions from the observation).
+        observed: the names of the quantities the env observes (its ``observed`` argument; None: LadleCrane-v0's
+            nine); the controller reads target_error, trolley_velocity, swing_angle, swing_rate and rope_length.
+        env: a LadleCraneEnv (or a wrapper of one, or a LadleCraneVectorEnv) to read all of those from instead.
     """
 
     name = "controller"
     state_size = 0  # width of the per-environment recurrent state (0: stateless, returns None)
 
     def __init__(self, *, max_acceleration: float = 0.5, max_speed: float = 1.2, control_dt: float = 0.1,
-                 beam_length: float = NOMINAL_BEAM_LENGTH, env=None):
+                 beam_length: float = NOMINAL_BEAM_LENGTH, observed=None, env=None):
         owner = type(self).__name__
+        config = None
         if env is not None:
             base = getattr(env, "unwrapped", env)
-            max_acceleration, max_speed, control_dt = base.max_acceleration, base.max_speed, base.control_dt
-            beam_length = base.params.beam_length
+            config = base.config
+            max_acceleration, max_speed, control_dt = config.max_acceleration, config.max_speed, config.control_dt
+            beam_length = config.params.beam_length
+            observed = config.observed
         self.max_acceleration = positive(owner, "max_acceleration", max_acceleration)
         self.max_speed = positive(owner, "max_speed", max_speed)
         self.control_dt = positive(owner, "control_dt", control_dt)
         self.beam_length = positive(owner, "beam_length", beam_length, "m")
-        self._episode_starts = EpisodeStarts(self.max_speed, self.control_dt, self.beam_length)
+        self.observed = observed_names(observed)
+        #: The env's configuration when built with ``env=`` (its documented spec), else None.
+        self.env_config = config
+        missing = [q for q in self.reads if q not in self.observed]
+        if missing:
+            raise ValueError(f"{owner} reads {', '.join(missing)} from the observation, which this env does not "
+                             f"observe (observed: {', '.join(self.observed)})")
+        self._episode_starts = EpisodeStarts(self.max_speed, self.control_dt, self.beam_length,
+                                             observed=self.observed, config=config)
         self._kept_state = None
+
+    #: The observed quantities the controller reads (spec.QUANTITIES names).
+    reads: tuple[str, ...] = ("target_error", "trolley_velocity", "swing_angle", "swing_rate", "rope_length")
+
+    def decode(self, obs) -> dict:
+        """The physical quantities of a batch (n, k) of observations: {name: (n,) array}."""
+        return decode_observation(obs, beam_length=self.beam_length, max_speed=self.max_speed,
+                                  observed=self.observed)
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name}>"
@@ -101,10 +123,12 @@ class Controller:
         where the observations show a new episode (:class:`agents.control.episodes.EpisodeStarts`); call
         :meth:`reset` before an episode that could not be told from the last one."""
         o = np.asarray(obs, dtype=np.float64)
-        if o.shape[-1:] != (OBS_SIZE,) or o.ndim not in (1, 2):
-            raise ValueError(f"{type(self).__name__}.predict: obs must have shape (9,) or (n, 9), got {o.shape}")
+        k = len(self.observed)
+        if o.shape[-1:] != (k,) or o.ndim not in (1, 2):
+            raise ValueError(f"{type(self).__name__}.predict: obs must have shape ({k},) or (n, {k}) (observed: "
+                             f"{', '.join(self.observed)}), got {o.shape}")
         single = o.ndim == 1
-        o = o.reshape(-1, OBS_SIZE)
+        o = o.reshape(-1, k)
         n = o.shape[0]
         st, starts = None, None
         if self.state_size and state is None and episode_start is None:
@@ -202,7 +226,7 @@ class _OpenLoopProfileController(Controller):
             state[i, 2] = self._design_rope_length(float(d["rope_length"][i]))
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, max_speed=self.max_speed)
+        d = self.decode(obs)
         self._start_plans(d, state, starts)
         out = np.empty(obs.shape[0])
         dt = self.control_dt
@@ -399,6 +423,13 @@ class LQRController(Controller):
         self.speed_margin = float(speed_margin)
         self.gravity = positive(owner, "gravity", gravity)
         self._gains: dict[float, np.ndarray] = {}
+        cfg = self.env_config
+        moving_rope = cfg is not None and (cfg.sensors_active or cfg.hoist_control
+                                           or cfg.target_rope_length is not None
+                                           or cfg.target_rope_length_range is not None)
+        #: The gain is scheduled on the observed rope length rounded to this [m]: exact (1e-9) on the ideal
+        #: crane, 1 mm where the rope reading is noisy or the rope moves (one Riccati solve per millimetre).
+        self.gain_resolution = 1e-3 if moving_rope else 1e-9
 
     def model(self, rope_length: float):
         """Continuous (A, B) of the linearised trolley + pendulum for a rope of ``rope_length`` [m]."""
@@ -421,7 +452,8 @@ class LQRController(Controller):
 
     def gain(self, rope_length: float) -> np.ndarray:
         """The LQR gain K (shape (4,)) for a rope of ``rope_length`` [m]: u = -K s."""
-        key = round(float(rope_length), 9)
+        res = self.gain_resolution
+        key = round(float(rope_length), 9) if res <= 1e-9 else round(round(float(rope_length) / res) * res, 9)
         k = self._gains.get(key)
         if k is None:
             if not (math.isfinite(key) and key > 0):
@@ -440,7 +472,7 @@ class LQRController(Controller):
         return np.linalg.eigvals(ad - bd @ self.gain(rope_length)[None, :])
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, max_speed=self.max_speed)
+        d = self.decode(obs)
         out = np.empty(obs.shape[0])
         vmax = self.max_speed
         for i in range(obs.shape[0]):
@@ -500,7 +532,7 @@ class TrackingLQRController(FastShapedController):
         return acc, states
 
     def _act(self, obs, state, starts):
-        d = decode_observation(obs, max_speed=self.max_speed)
+        d = self.decode(obs)
         self._start_plans(d, state, starts)
         out = np.empty(obs.shape[0])
         vmax, dt = self.max_speed, self.control_dt

@@ -43,6 +43,7 @@ from .kernel import (
     SET_OBS_SELECT,
     SET_PERIOD,
     SET_POS_TOL,
+    SET_RECORD,
     SET_RAIL_HI,
     SET_RAIL_LO,
     SET_ROPE_HI,
@@ -54,6 +55,7 @@ from .kernel import (
     SETTINGS,
     STATE,
     STATUS_OK,
+    TRACE,
     S_A,
     S_L,
     S_LD,
@@ -94,6 +96,7 @@ def settings_row(config: EnvConfig) -> np.ndarray:
     row[SET_SENSORS] = 1.0 if config.sensors_active else 0.0
     row[SET_HISTORY] = config.history_length
     row[SET_N_OBSERVED] = len(config.observed)
+    row[SET_RECORD] = 1.0 if config.record_substeps else 0.0
     offsets, scales = observation_scaling(config.params.beam_length, config.max_speed, QUANTITY_NAMES)
     row[SET_OBS_OFFSET:SET_OBS_OFFSET + N_QUANTITIES] = offsets
     row[SET_OBS_SCALE:SET_OBS_SCALE + N_QUANTITIES] = scales
@@ -139,9 +142,11 @@ class CraneBatch:
         self.work = work_array(size, n)
         self.backup = np.zeros_like(self.state)
         self.sensors = np.zeros((size, sensor_size(config.history_length)))
+        #: With ``record_substeps``: every substep's outputs of the last step (kernel.TRACE), (size, substeps, k).
+        self.trace = np.zeros((size, config.n_substeps if config.record_substeps else 1, TRACE.size))
         #: The arguments of kernel.env_step_serial / env_step_parallel, in order.
         self.kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
-                            self.obs, self.out, self.flags, self.work, self.backup, self.sensors)
+                            self.obs, self.out, self.flags, self.work, self.backup, self.sensors, self.trace)
 
     def step(self, kernel=env_step_serial) -> None:
         """One control step of every crane at the commands in ``cmd``."""

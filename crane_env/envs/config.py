@@ -104,6 +104,7 @@ class EnvConfig:
     knock_rate: float = 0.0
     knock_impulse_range: tuple[float, float] = (200.0, 1500.0)
     knock_duration: float = 0.2
+    record_substeps: bool = False
     #: Physics substeps per control step (control_dt / physics_dt).
     n_substeps: int = field(init=False)
     #: Control steps of an episode (ceil(episode_time_limit / control_dt)).
@@ -237,6 +238,7 @@ class EnvConfig:
             raise ValueError(f"{OWNER}.knock_duration = {self.knock_duration!r} s must be a whole multiple of "
                              f"physics_dt = {self.physics_dt:g} s")
         put("knock_duration", duration)
+        put("record_substeps", bool(self.record_substeps))
         self._check_pendulum_lengths()
         self._check_sensors(put)
 

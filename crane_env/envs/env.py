@@ -11,7 +11,17 @@ import numpy as np
 
 from .batch import CraneBatch
 from .config import EnvConfig
-from .kernel import EP_DELIVERED, F_STATUS, F_TERMINATED, F_TRUNCATED, OUT_NAMES, STATUS_OK, env_step_serial, failure_name
+from .kernel import (
+    EP_DELIVERED,
+    F_STATUS,
+    F_TERMINATED,
+    F_TRUNCATED,
+    OUT_NAMES,
+    STATUS_OK,
+    TRACE_NAMES,
+    env_step_serial,
+    failure_name,
+)
 from .resets import draw_episode, reset_row
 from .spec import action_space, observation_space
 
@@ -144,6 +154,8 @@ class LadleCraneEnv(gym.Env):
     | knock_rate                                 | 0 /s             | mean knocks per second (Poisson)      |
     | knock_impulse_range                        | (200, 1500) N s  | impulse of a knock, random sign       |
     | knock_duration                             | 0.2 s            | a knock pushes with J / duration      |
+    | record_substeps                            | False            | keep every physics substep's outputs  |
+    |                                            |                  | of the last step (substep_trace())    |
     | render_mode                                | None             | "human" or "rgb_array"                |
 
     Field conditions (``LadleCraneField-v0`` turns them all on; with the defaults the crane is the paper's):
@@ -245,6 +257,13 @@ class LadleCraneEnv(gym.Env):
         if status != STATUS_OK:
             info["physics_failure"] = failure_name(status)
         return info
+
+    def substep_trace(self) -> dict[str, np.ndarray]:
+        """With ``record_substeps=True``: the outputs at the end of every physics substep of the last step,
+        {name: array (n_substeps,)} (names: :data:`crane_env.envs.kernel.TRACE_NAMES`, SI units as in info)."""
+        if not self.record_substeps:
+            raise RuntimeError("LadleCrane-v0: substep_trace() needs record_substeps=True")
+        return dict(zip(TRACE_NAMES, self._batch.trace[0].T.copy()))
 
     def physical_state(self) -> dict[str, Any]:
         """The full generalised state in SI units: modal coordinates, swing angle, cabin spring stretch, and

@@ -25,6 +25,8 @@ work        --                 Newton work space (``physics.equations.work_size`
 backup      ``STATE``          the state before the step (restored on a physics failure)
 sensors     --                 the true quantities of the last ``history_length`` substeps (for latency and sample
                                periods), then one scratch row (``sensor_size``)
+trace       ``TRACE``          with ``record_substeps``: the outputs at the end of every substep of the last step,
+                               (B, substeps, TRACE.size); else (B, 1, TRACE.size), unused
 ==========  =================  ===================================================================================
 
 ``ctrl`` (``CONTROL``: substeps, Newmark settings, Newton tolerance) and ``weights`` (``rewards.WEIGHT_NAMES``)
@@ -81,6 +83,7 @@ SETTINGS = Layout("max_acceleration", "max_speed", "rail_low", "rail_high", "pos
                   "velocity_tolerance", "max_steps", "terminate_on_delivery", "hoist_max_speed",
                   "hoist_max_acceleration", "rope_low", "rope_high", "hoist_start_time", "hoist_control",
                   "drive_jerk_limit", "knock_duration", "sensors_active", "history_length", "n_observed",
+                  "record_substeps",
                   ("obs_offset", N_QUANTITIES), ("obs_scale", N_QUANTITIES), ("obs_select", N_QUANTITIES),
                   ("noise_std", N_QUANTITIES), ("latency_substeps", N_QUANTITIES), ("period_substeps", N_QUANTITIES))
 SET_AMAX = SETTINGS.index("max_acceleration")
@@ -102,6 +105,7 @@ SET_KNOCK_DURATION = SETTINGS.index("knock_duration")
 SET_SENSORS = SETTINGS.index("sensors_active")
 SET_HISTORY = SETTINGS.index("history_length")
 SET_N_OBSERVED = SETTINGS.index("n_observed")
+SET_RECORD = SETTINGS.index("record_substeps")
 SET_OBS_OFFSET = SETTINGS.index("obs_offset")
 SET_OBS_SCALE = SETTINGS.index("obs_scale")
 SET_OBS_SELECT = SETTINGS.index("obs_select")
@@ -167,6 +171,12 @@ O_FORCE = OUT.index("payload_force")
 O_DRIVE = OUT.index("drive_acceleration")
 O_REWARD = OUT.index("reward")
 O_TERMS = OUT.index("reward_" + REWARD_TERMS[0])
+
+#: What ``record_substeps`` records at the end of every physics substep (the trace array, (B, substeps, ...)).
+TRACE = Layout("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "swing_angle", "swing_rate",
+               "payload_position", "midspan_deflection", "quasi_static_deflection", "cabin_acceleration",
+               "rope_length", "pendulum_length", "rope_rate", "payload_force")
+TRACE_NAMES = TRACE.names
 
 FLAGS = Layout("terminated", "truncated", "status")
 F_TERMINATED = FLAGS.index("terminated")
@@ -434,7 +444,7 @@ def _measure(st, ep, g, sens, q):
 
 # ---- one control step -------------------------------------------------------------------------------------------
 @cached_njit(inline="always")
-def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens):
+def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
     """Advance the state row ``s`` by the control step's Newmark substeps under the commands (the trolley's through
     the drive and its limits, the hoist's or the automatic hoist move, the knocks).
 
@@ -513,7 +523,29 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens):
         cabin_int += cab * cab * dt
         if sensors:
             _record(p, n, s, ep, st, g + 1, sens)
+        if st[SET_RECORD] > 0.5:
+            _trace_row(p, n, s, ep, y, dy, wdyn, cab, tr[j])
     return STATUS_OK, iters_max, swing_int, defl_int, cabin_int
+
+
+@cached_njit(inline="always")
+def _trace_row(p, n, s, ep, y, dy, wdyn, cab, row):
+    """The substep's outputs (``TRACE``) into ``row``."""
+    w = _midspan(n, y)
+    row[0] = s[S_T]
+    row[1] = s[S_X]
+    row[2] = s[S_V]
+    row[3] = s[S_A]
+    row[4] = y[n]
+    row[5] = dy[n]
+    row[6] = s[S_X] + s[S_L] * math.sin(y[n])
+    row[7] = w
+    row[8] = w - wdyn
+    row[9] = cab
+    row[10] = s[S_L] - ep[EP_OFFSET]
+    row[11] = s[S_L]
+    row[12] = s[S_LD]
+    row[13] = s[S_FP] * ep[EP_MASS]
 
 
 @cached_njit(inline="always")
@@ -588,7 +620,8 @@ def _observe(p, n, s, st, ep, nsub, sens, obs):
 
 # ---- the step and the reset -------------------------------------------------------------------------------------
 @cached_njit
-def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors):
+def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                  trace):
     p = pk[b]
     s = state[b]
     st = settings[b]
@@ -601,7 +634,8 @@ def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out,
     n = int(p[P_NMODES])
     for i in range(s.shape[0]):
         bk[i] = s[i]
-    status, iters, swing_int, defl_int, cabin_int = _substeps(p, n, s, cmd[b, 0], cmd[b, 1], st, ep, ctrl, wk, sens)
+    status, iters, swing_int, defl_int, cabin_int = _substeps(p, n, s, cmd[b, 0], cmd[b, 1], st, ep, ctrl, wk, sens,
+                                                              trace[b])
     failed = status != STATUS_OK
     if failed:
         for i in range(s.shape[0]):
@@ -616,17 +650,20 @@ def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out,
 
 
 @cached_njit
-def env_step_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors):
+def env_step_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors, trace):
     """Advance every crane of the batch by one control step (serial loop)."""
     for b in range(state.shape[0]):
-        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors)
+        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                      trace)
 
 
 @cached_njit(parallel=True)
-def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors):
+def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                      trace):
     """Advance every crane of the batch by one control step (threads over the batch)."""
     for b in prange(state.shape[0]):
-        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors)
+        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                      trace)
 
 
 @cached_njit

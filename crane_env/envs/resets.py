@@ -120,8 +120,8 @@ def draw_episode(config: EnvConfig, rng: np.random.Generator, options: Mapping[s
 
     limits = config.rope_length_limits
     if "rope_length" in options:
-        rope = checks.number(OWNER, "reset options['rope_length']", options["rope_length"], low=limits[0],
-                             high=limits[1], unit="m (within rope_length_limits)")
+        rope = checks.number(OWNER, "rope_length", options["rope_length"], low=limits[0], high=limits[1],
+                             unit="m (reset option, within rope_length_limits)")
     mass = options.get("payload_mass", mass)
     target = config.on_rails("target", options.get("target", target))
     start = config.on_rails("start", options.get("start", start))

@@ -61,7 +61,7 @@ from gymnasium.vector.utils import batch_space
 from ..physics import checks
 from .batch import CraneBatch
 from .config import EnvConfig
-from .kernel import O_ITERS, O_REWARD, OUT_NAMES, env_step_parallel, env_step_serial
+from .kernel import O_ITERS, O_REWARD, OUT_NAMES, TRACE_NAMES, env_step_parallel, env_step_serial
 from .resets import draw_episode, reset_row
 from .spec import action_space, observation_space
 
@@ -278,6 +278,15 @@ class LadleCraneVectorEnv(VectorEnv):
     def sub_env_np_random(self) -> list[np.random.Generator | None]:
         """Each sub-env's own generator (None before its first reset)."""
         return list(self._rngs)
+
+    def substep_trace(self) -> dict[str, np.ndarray]:
+        """With ``record_substeps=True``: every sub-env's outputs at the end of every physics substep of the last
+        step, {name: array (num_envs, n_substeps)} (as ``LadleCraneEnv.substep_trace``; a sub-env autoreset on
+        this step shows the step it did before the reset)."""
+        if not self.config.record_substeps:
+            raise RuntimeError("LadleCraneVectorEnv: substep_trace() needs record_substeps=True")
+        trace = self._batch.trace
+        return {name: trace[:, :, k].copy() for k, name in enumerate(TRACE_NAMES)}
 
     def physical_state(self, index: int) -> dict[str, Any]:
         """``LadleCraneEnv.physical_state()`` of sub-env ``index``."""

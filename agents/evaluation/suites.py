@@ -1,0 +1,221 @@
+"""The benchmark's frozen scenario suites: ``ideal`` (LadleCrane-v0) and ``field`` (LadleCraneField-v0).
+
+A :class:`Scenario` is an env id, env arguments on top of the registered ones, reset options and one reset seed:
+the env draws whatever the options do not fix from its own distributions with that seed, so a scenario is one
+fixed episode.  Scenarios come in families (one difficulty each); a :class:`Suite` is a named, versioned list
+of them.  Every scenario's configuration has a digest (SHA-256 of its canonical JSON); ``SUITE_DIGESTS`` below
+freezes them, and a test fails when a scenario changes without the suite's version being bumped (bump the
+version, then update the digests with ``python -m agents.evaluation.suites --digests``).
+
+Evaluation seeds start at :data:`EVALUATION_SEED_BASE` = 2^33; training draws its seed below 2^31 and offsets it
+by at most the env count, 10 000 (its evaluation env) and the steps already trained, all far below 2^33 (a test
+checks the recipes), so no benchmark episode is ever a training episode.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+
+import crane_env  # noqa: F401  (registers the env ids the scenarios name)
+from crane_env.envs.spec import FIELD_KWARGS, NOMINAL_MOVE, RANDOMIZED_KWARGS
+
+__all__ = ["EVALUATION_SEED_BASE", "SUITES", "SUITE_DIGESTS", "Scenario", "Suite", "get_suite", "lower_bound",
+           "trolley_time_bound"]
+
+#: Every evaluation seed is at least this (2^33); training seeds stay below it.
+EVALUATION_SEED_BASE = 2**33
+
+
+def _canonical(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in sorted(value.items())}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, float) and value.is_integer():
+        return float(value)
+    return value
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One fixed episode of the benchmark.
+
+    Attributes:
+        suite, family, index: where it belongs; ``name`` is ``family/index``.
+        env_id: the registered env (its registered arguments apply first).
+        env_kwargs: further env arguments (override the registered ones).
+        options: ``reset(options=...)`` values fixed for the episode.
+        seed: the reset seed (draws what ``options`` does not fix).
+        horizon: episode length [s]; the episode runs to it (``terminate_on_delivery=False``).
+    """
+
+    suite: str
+    family: str
+    index: int
+    env_id: str
+    env_kwargs: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    seed: int = EVALUATION_SEED_BASE
+    horizon: float = 90.0
+
+    @property
+    def name(self) -> str:
+        return f"{self.family}/{self.index}"
+
+    def config(self) -> dict:
+        """The canonical configuration (what the digest covers): the env id, every env argument (the registered
+        ones included, so a change of e.g. ``FIELD_KWARGS`` changes the digest), the options, seed and horizon."""
+        return _canonical({"env_id": self.env_id, "env_arguments": self.env_arguments(), "options": self.options,
+                           "seed": self.seed, "horizon": self.horizon})
+
+    def digest(self) -> str:
+        text = json.dumps(self.config(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def env_arguments(self, **overrides) -> dict:
+        """The env's keyword arguments: registered ones, then ``env_kwargs``, then the evaluation's own
+        (``episode_time_limit`` = horizon, ``terminate_on_delivery=False``), then ``overrides``."""
+        kw = dict(gym.spec(self.env_id).kwargs)
+        kw.update(self.env_kwargs)
+        kw.update(episode_time_limit=self.horizon, terminate_on_delivery=False)
+        kw.update(overrides)
+        return kw
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    version: int
+    scenarios: tuple[Scenario, ...]
+
+    @property
+    def families(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(s.family for s in self.scenarios))
+
+    def digest(self) -> str:
+        """Digest of the whole suite (its version and every scenario's digest, in order)."""
+        text = json.dumps([self.name, self.version, [s.digest() for s in self.scenarios]])
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def label(self) -> str:
+        """What every table prints: ``field v1 (digest ...)``."""
+        return f"{self.name} v{self.version} ({len(self.scenarios)} scenarios, digest {self.digest()})"
+
+
+# ---- the suites ---------------------------------------------------------------------------------------------------
+def _ideal_suite() -> Suite:
+    scenarios = [Scenario("ideal", "nominal", 0, "LadleCrane-v0", options={}, seed=EVALUATION_SEED_BASE)]
+    lo, hi = RANDOMIZED_KWARGS["rope_length_range"]
+    for i in range(10):
+        rope = round(lo + (hi - lo) * i / 9, 6)
+        scenarios.append(Scenario("ideal", "rope_sweep", i, "LadleCrane-v0", options={"rope_length": rope},
+                                  seed=EVALUATION_SEED_BASE + 100 + i))
+    for i in range(20):
+        scenarios.append(Scenario("ideal", "randomised", i, "LadleCraneRandom-v0",
+                                  options={"start": NOMINAL_MOVE["start"]}, seed=EVALUATION_SEED_BASE + 200 + i))
+    return Suite("ideal", 1, tuple(scenarios))
+
+
+#: The field suite's families: options and env arguments on top of LadleCraneField-v0, each isolating one
+#: difficulty at the hard end of the field distribution.  Random knocks are off (knock_rate 0) except in
+#: ``mixed``, so that a family measures its own difficulty.
+FIELD_FAMILIES: dict[str, dict] = {
+    "hoist_up": {"options": {"rope_length": 8.0, "target_rope_length": 4.0}},
+    "hoist_down": {"options": {"rope_length": 4.0, "target_rope_length": 8.0}},
+    "long_forward": {"options": {"start": 2.25, "target": 26.25, "rope_length": 6.0, "target_rope_length": 6.0}},
+    "long_reverse": {"options": {"start": 26.25, "target": 2.25, "rope_length": 6.0, "target_rope_length": 6.0}},
+    "short_forward": {"options": {"start": 10.0, "target": 13.0, "rope_length": 6.0, "target_rope_length": 6.0}},
+    "short_reverse": {"options": {"start": 16.0, "target": 13.0, "rope_length": 6.0, "target_rope_length": 6.0}},
+    "drive": {"options": {"drive_delay": 0.2, "drive_time_constant": 0.5}},
+    "camera": {"env_kwargs": {"sensor_noise": dict(FIELD_KWARGS["sensor_noise"], swing_angle=0.0105,
+                                                   swing_rate=0.03),
+                              "sensor_latency": {"swing_angle": 0.2, "swing_rate": 0.2}}},
+    "length_offset": {"options": {"pendulum_length_offset": 2.5}},
+    "payload_heavy": {"options": {"payload_mass": 40000.0}},
+    "payload_light": {"options": {"payload_mass": 5000.0}},
+    "knock_moving": {"options": {"start": 2.25, "target": 26.25, "knocks": [[8.0, 1500.0]]}},
+    "knock_parked": {"options": {"knocks": [[70.0, -1500.0]]}},
+    "initial_swing": {"options": {"initial_swing_angle": 0.05, "initial_swing_rate": 0.03}},
+    "mixed": {"random_knocks": True},
+}
+FIELD_SCENARIOS_PER_FAMILY = 4
+FIELD_MIXED_SCENARIOS = 8
+FIELD_HORIZON = 120.0
+
+
+def _field_suite() -> Suite:
+    scenarios = []
+    for f, (family, spec) in enumerate(FIELD_FAMILIES.items()):
+        count = FIELD_MIXED_SCENARIOS if family == "mixed" else FIELD_SCENARIOS_PER_FAMILY
+        env_kwargs = dict(spec.get("env_kwargs", {}))
+        if not spec.get("random_knocks"):
+            env_kwargs["knock_rate"] = 0.0
+        for i in range(count):
+            scenarios.append(Scenario("field", family, i, "LadleCraneField-v0", env_kwargs=env_kwargs,
+                                      options=dict(spec.get("options", {})),
+                                      seed=EVALUATION_SEED_BASE + 1000 * (f + 1) + i, horizon=FIELD_HORIZON))
+    return Suite("field", 1, tuple(scenarios))
+
+
+SUITES: dict[str, Suite] = {"ideal": _ideal_suite(), "field": _field_suite()}
+
+#: The frozen digests of every suite (``python -m agents.evaluation.suites --digests`` prints them).
+SUITE_DIGESTS: dict[str, str] = {"ideal": "b815e175028a6674", "field": "fd4e8074c381d019"}
+
+
+def get_suite(name: str) -> Suite:
+    try:
+        return SUITES[name]
+    except KeyError:
+        raise ValueError(f"unknown suite {name!r}; suites: {', '.join(SUITES)}") from None
+
+
+# ---- the lower bound ----------------------------------------------------------------------------------------------
+def trolley_time_bound(distance: float, max_acceleration: float, max_speed: float) -> float:
+    """Minimum time [s] of a rigid rest-to-rest move over ``distance`` [m] with |a| <= a_max and |v| <= v_max
+    (bang-coast-bang; triangular when the distance is short)."""
+    d = abs(float(distance))
+    a, v = float(max_acceleration), float(max_speed)
+    if d >= v * v / a:
+        return d / v + v / a
+    return 2.0 * math.sqrt(d / a)
+
+
+def lower_bound(config, episode) -> float:
+    """A lower bound [s] on any controller's done time in this episode (``config``: the env's EnvConfig,
+    ``episode``: the reset's :class:`crane_env.envs.resets.Episode`): the rigid trolley's minimum time under
+    a_max and v_max plus the drive's dead time, and, when the rope must change length, the hoist's own minimum
+    time from ``hoist_start_time`` (the larger of the two).  Swing, lag and sensing only add to it."""
+    trolley = trolley_time_bound(episode.target - episode.start, config.max_acceleration, config.max_speed)
+    if abs(episode.target - episode.start) > 0.0:
+        trolley += episode.drive_delay
+    hoist = 0.0
+    if episode.rope_target is not None and episode.rope_start is not None \
+            and abs(episode.rope_target - episode.rope_start) > 0.0:
+        hoist = config.hoist_start_time + trolley_time_bound(episode.rope_target - episode.rope_start,
+                                                             config.hoist_max_acceleration, config.hoist_max_speed)
+    return max(trolley, hoist)
+
+
+def _main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    for suite in SUITES.values():
+        print(suite.label())
+        if "--digests" in argv:
+            print(f'    "{suite.name}": "{suite.digest()}",')
+        else:
+            for s in suite.scenarios:
+                print(f"  {s.name:18s} {s.digest()}  {s.env_id} seed {s.seed} options {s.options} "
+                      f"env_kwargs {s.env_kwargs}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())

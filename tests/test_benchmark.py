@@ -1,0 +1,196 @@
+"""The benchmark's suites (frozen), its done-time metric (against hand-made histories), its statistics (against
+closed forms and scipy), the lower bound, and the plug-in of a controller defined outside the repository."""
+
+import math
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from agents.evaluation import benchmark as bm
+from agents.evaluation import done as dn
+from agents.evaluation import statistics as st
+from agents.evaluation import suites
+
+
+# ---- suites ---------------------------------------------------------------------------------------------------------
+def test_every_suite_matches_its_frozen_digest():
+    """A changed scenario (or a changed registered env argument it runs with) must come with a version bump and new
+    digests (python -m agents.evaluation.suites --digests)."""
+    for name, suite in suites.SUITES.items():
+        assert suite.digest() == suites.SUITE_DIGESTS[name], (
+            f"suite {name!r} changed: bump its version and update SUITE_DIGESTS")
+
+
+def test_a_scenario_digest_covers_options_seed_and_the_registered_env_arguments(monkeypatch):
+    s = suites.get_suite("field").scenarios[0]
+    base = s.digest()
+    assert suites.Scenario(**{**s.__dict__, "seed": s.seed + 1}).digest() != base
+    assert suites.Scenario(**{**s.__dict__, "options": {**s.options, "target": 3.0}}).digest() != base
+    import gymnasium as gym
+    spec = gym.spec("LadleCraneField-v0")
+    monkeypatch.setitem(spec.kwargs, "hoist_max_speed", 0.3)
+    assert s.digest() != base
+
+
+def test_field_suite_has_every_family_the_benchmark_names_and_unique_scenarios():
+    suite = suites.get_suite("field")
+    assert set(suite.families) == {"hoist_up", "hoist_down", "long_forward", "long_reverse", "short_forward",
+                                   "short_reverse", "drive", "camera", "length_offset", "payload_heavy",
+                                   "payload_light", "knock_moving", "knock_parked", "initial_swing", "mixed"}
+    digests = [s.digest() for s in suite.scenarios]
+    assert len(set(digests)) == len(digests)
+    assert all(s.env_id == "LadleCraneField-v0" and s.horizon == 120.0 for s in suite.scenarios)
+    with pytest.raises(ValueError, match="unknown suite"):
+        suites.get_suite("nope")
+
+
+def test_evaluation_seeds_are_disjoint_from_every_training_seed():
+    """Training draws its seed below 2^31 (agents.learning.experiment) and offsets it by the env index, 10 000 (its
+    evaluation env) and the steps already trained; all of that stays below the evaluation seeds."""
+    import inspect
+
+    from agents.learning import experiment
+
+    seeds = [s.seed for suite in suites.SUITES.values() for s in suite.scenarios]
+    assert min(seeds) >= suites.EVALUATION_SEED_BASE
+    source = inspect.getsource(experiment)
+    assert "% (2**31)" in source and "plan.seed + 10_000" in source
+    assert 2**31 + 10_000 + 10**9 < suites.EVALUATION_SEED_BASE
+
+
+# ---- the done time ----------------------------------------------------------------------------------------------
+def test_done_time_is_the_start_of_the_last_run_of_done_samples():
+    t = np.arange(10.0)
+    assert dn.done_time(t, [0, 0, 1, 1, 0, 1, 1, 1, 1, 1]) == 5.0
+    assert dn.done_time(t, [1] * 10) == 0.0
+    assert math.isnan(dn.done_time(t, [1] * 9 + [0]))  # not done at the end: never done
+    with pytest.raises(ValueError):
+        dn.done_time(t, [1, 1])
+
+
+def test_done_mask_needs_trolley_payload_and_rope_in_the_band_and_still():
+    target = 10.0
+    ok = dict(target=target, trolley_position=10.01, trolley_velocity=0.0, payload_position=9.99,
+              payload_velocity=0.01, rope_error=0.0, rope_rate=0.0)
+    assert dn.done_mask(**ok)
+    for key, bad in (("trolley_position", 10.03), ("trolley_velocity", 0.03), ("payload_position", 9.97),
+                     ("payload_velocity", -0.021), ("rope_error", 0.05), ("rope_rate", 0.03)):
+        assert not dn.done_mask(**{**ok, key: bad}), key
+
+
+def test_done_time_of_a_hand_made_swing_that_decays_into_the_band():
+    """Trolley parked at the target from t = 0; the payload swings 5 cm * exp(-t/10) about it: it stays within
+    2 cm once 5 exp(-t/10) cos < 2 for good, computed here from the envelope's last crossing."""
+    t = np.linspace(0.0, 60.0, 60001)
+    omega = 1.3
+    amp = 0.05 * np.exp(-t / 10.0)
+    xp = 10.0 + amp * np.cos(omega * t)
+    vp = np.gradient(xp, t)
+    mask = dn.done_mask(10.0, np.full_like(t, 10.0), np.zeros_like(t), xp, vp)
+    d = dn.done_time(t, mask)
+    # the position band alone: the last time |amp cos| > 0.02; the speed band: |amp omega sin| > 0.02
+    outside = (np.abs(xp - 10.0) > 0.02) | (np.abs(vp) > 0.02)
+    assert d == pytest.approx(t[np.flatnonzero(outside)[-1] + 1])
+    assert 0.05 * math.exp(-d / 10.0) * omega < 0.0205 + 1e-3 or 0.05 * math.exp(-d / 10.0) < 0.0205
+
+
+def test_payload_speed_adds_the_hoist_and_swing_terms():
+    assert dn.payload_speed(0.5, 0.0, 0.1, 6.0, 0.2) == pytest.approx(0.5 + 0.6)
+    th = 0.3
+    assert dn.payload_speed(0.0, th, 0.0, 6.0, 0.2) == pytest.approx(0.2 * math.sin(th))
+
+
+def test_command_total_variation_tail_error_and_effort():
+    assert dn.command_total_variation([0.0, 0.5, -0.5, -0.5]) == pytest.approx(1.5)
+    t = np.linspace(0.0, 10.0, 1001)
+    assert dn.tail_mean_error(t, np.where(t >= 4.0, 10.1, 0.0), 10.0) == pytest.approx(0.1, abs=1e-3)
+    assert dn.effort_u2(t, np.full_like(t, 0.5)) == pytest.approx(2.5)
+
+
+# ---- statistics ---------------------------------------------------------------------------------------------------
+def test_restricted_mean_counts_never_done_as_the_horizon():
+    assert st.restricted_mean([10.0, math.nan, 30.0], 100.0) == pytest.approx(140.0 / 3)
+    assert st.restricted_mean([150.0], 100.0) == 100.0
+
+
+def test_paired_bootstrap_is_seeded_and_covers_the_mean_difference():
+    rng = np.random.default_rng(1)
+    a = rng.normal(10.0, 1.0, 40)
+    b = a - 0.5 + rng.normal(0.0, 0.1, 40)
+    r1 = st.paired_bootstrap(a, b, seed=3)
+    assert r1 == st.paired_bootstrap(a, b, seed=3)
+    assert r1["low"] < 0.5 < r1["high"] and r1["mean"] == pytest.approx(np.mean(a - b))
+    # the percentile interval of the mean is close to the normal-theory one for 40 pairs
+    se = np.std(a - b, ddof=1) / math.sqrt(40)
+    assert r1["high"] - r1["low"] == pytest.approx(2 * 1.96 * se, rel=0.15)
+
+
+def test_clopper_pearson_against_the_beta_quantiles_and_the_edges():
+    low, high = st.clopper_pearson(7, 10)
+    assert low == pytest.approx(stats.beta.ppf(0.025, 7, 4)) and high == pytest.approx(stats.beta.ppf(0.975, 8, 3))
+    assert st.clopper_pearson(0, 10)[0] == 0.0 and st.clopper_pearson(10, 10)[1] == 1.0
+
+
+def test_mcnemar_exact_counts_discordant_pairs():
+    a = [True] * 8 + [False] * 2 + [True] * 5
+    b = [False] * 8 + [True] * 2 + [True] * 5
+    r = st.mcnemar_exact(a, b)
+    assert (r["a_only"], r["b_only"]) == (8, 2)
+    assert r["p_value"] == pytest.approx(2 * stats.binom.cdf(2, 10, 0.5))
+    assert st.mcnemar_exact([True], [True])["p_value"] == 1.0
+
+
+# ---- the lower bound ----------------------------------------------------------------------------------------------
+def test_trolley_time_bound_is_bang_coast_bang():
+    assert suites.trolley_time_bound(24.0, 0.5, 1.2) == pytest.approx(24.0 / 1.2 + 1.2 / 0.5)
+    assert suites.trolley_time_bound(1.0, 0.5, 1.2) == pytest.approx(2.0 * math.sqrt(1.0 / 0.5))
+    assert suites.trolley_time_bound(-24.0, 0.5, 1.2) == suites.trolley_time_bound(24.0, 0.5, 1.2)
+
+
+def test_lower_bound_adds_the_dead_time_and_takes_the_hoist_when_it_is_slower():
+    from crane_env.envs.config import EnvConfig
+    from crane_env.envs.resets import Episode
+    from crane_env.physics.params import CraneParams
+
+    cfg = EnvConfig(hoist_max_speed=0.15, hoist_max_acceleration=0.2)
+    p = CraneParams()
+    trolley = Episode(p, 2.25, 26.25, 0.0, drive_delay=0.2, rope_start=5.7, rope_target=5.7)
+    assert suites.lower_bound(cfg, trolley) == pytest.approx(22.4 + 0.2)
+    hoist = Episode(p, 10.0, 11.0, 0.0, rope_start=4.0, rope_target=8.0)
+    assert suites.lower_bound(cfg, hoist) == pytest.approx(4.0 / 0.15 + 0.15 / 0.2)
+
+
+# ---- the plug-in ------------------------------------------------------------------------------------------------
+def test_a_controller_from_outside_the_repository_plugs_in(tmp_path, monkeypatch):
+    """A module outside the repository defines a factory; load_factory finds it by 'module:name' and
+    evaluate_controller runs it on a (cut-down) suite through the vector env."""
+    (tmp_path / "outside_controller.py").write_text(textwrap.dedent('''
+        import numpy as np
+
+        class Hold:
+            """Commands nothing: the payload never reaches the target."""
+            def __init__(self, env):
+                self.n_actions = env.single_action_space.shape[0]
+                self.seen = env.config.observed
+            def predict(self, obs, state=None, episode_start=None, deterministic=True):
+                return np.zeros((obs.shape[0], self.n_actions), np.float32), state
+
+        def make_controller(env):
+            return Hold(env)
+    '''))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    factory = bm.load_factory("outside_controller:make_controller")
+    suite = suites.get_suite("ideal")
+    small = suites.Suite("ideal", suite.version, tuple(s for s in suite.scenarios if s.family == "nominal"))
+    small = suites.Suite("ideal", 1, (suites.Scenario(**{**small.scenarios[0].__dict__, "horizon": 6.0}),))
+    rows = bm.evaluate_controller(factory, small, name="hold", physics_dt=0.02)
+    assert len(rows) == 1 and rows[0].controller == "hold" and not rows[0].done
+    assert rows[0].excess == pytest.approx(6.0 - rows[0].lower_bound)
+    assert rows[0].peak_swing_deg == pytest.approx(0.0, abs=1e-9)
+    for bad in ("no_colon", "outside_controller:missing", ":x"):
+        with pytest.raises(ValueError):
+            bm.load_factory(bad)
+    sys.modules.pop("outside_controller", None)
