@@ -5,6 +5,8 @@
     python evaluate.py --policies runs/ppo_0 --controllers lqr,zvd --n-episodes 20
     python evaluate.py --quick                   # a few short, coarse episodes (smoke test)
     python evaluate.py --out results --update-readme   # and rewrite the README's evaluation block
+    python evaluate.py --suite field --out results      # the benchmark: every controller on the frozen field suite
+    python evaluate.py --suite field --controllers lqr,my_pkg.my_module:make_controller   # plug in your own
 
 Every controller runs the same scenarios with paired seeds (agents.evaluation.scenarios): the paper's nominal
 move and ``--n-episodes`` randomised ones; episodes run to a fixed horizon with terminate_on_delivery=False at
@@ -55,6 +57,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true",
                    help="smoke test: 3 episodes, physics_dt 0.02 s, 40 s horizon (cabin metrics then coarse)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--suite", default=None, choices=("ideal", "field"),
+                   help="run the frozen benchmark suite (agents.evaluation.suites) instead; --controllers may name "
+                        "plug-ins 'package.module:factory' (factory(env) -> object with SB3's predict)")
     return p
 
 
@@ -120,6 +125,16 @@ def _entries(args):
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if args.suite:
+        from agents.evaluation.suite_report import suite_main
+
+        args.physics_dt = args.physics_dt if args.physics_dt is not None else (0.02 if args.quick else 0.002)
+        learned = []
+        if args.policies.strip() not in ("", "none"):
+            from agents.evaluation.entries import learned_entries
+
+            learned = learned_entries(args.policies, importlib.import_module("agents.learning.policy"))
+        return suite_main(args, argv, learned)
     error = _settings(args)
     entries, reference, error = (None, None, error) if error else _entries(args)
     if error:

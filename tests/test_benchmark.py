@@ -194,3 +194,32 @@ def test_a_controller_from_outside_the_repository_plugs_in(tmp_path, monkeypatch
         with pytest.raises(ValueError):
             bm.load_factory(bad)
     sys.modules.pop("outside_controller", None)
+
+
+def test_suite_results_files_are_the_same_bytes_on_a_rerun_and_carry_their_provenance(tmp_path):
+    """Two runs of the same controllers on the same (cut-down) suite write identical files; the JSON names the
+    suite version and digest, every scenario's digest, the metric code's hash and the command."""
+    import dataclasses
+    import json
+
+    from agents.evaluation import suite_report as sr
+
+    full = suites.get_suite("field")
+    picked = [dataclasses.replace(s, horizon=6.0) for s in full.scenarios if s.family in ("drive", "camera")][:3]
+    small = suites.Suite("field", full.version, tuple(picked))
+    factories = sr.controller_factories("lqr,zero", [], small)
+    outputs = []
+    for run in ("a", "b"):
+        rows = sr.run_suite(small, factories, physics_dt=0.02, batch=2)
+        text = sr.markdown(small, rows, "lqr")
+        prov = sr.provenance(small, ["evaluate.py", "--suite", "field"], 0.02)
+        files = sr.write_results(tmp_path / run, small, rows, "lqr", prov, text)
+        outputs.append([f.read_bytes() for f in files])
+    assert outputs[0] == outputs[1]
+    data = json.loads((tmp_path / "a" / "field_results.json").read_text())
+    prov = data["provenance"]
+    assert prov["suite_version"] == 1 and prov["suite_digest"] == small.digest()
+    assert prov["scenario_digests"] == {s.name: s.digest() for s in picked}
+    assert prov["metric_code_hash"] == bm.metric_code_hash() and prov["command"][:2] == ["evaluate.py", "--suite"]
+    assert {r["controller"] for r in data["rows"]} == {"lqr", "zero"} and len(data["rows"]) == 6
+    assert [r["controller"] for r in data["leaderboard"]] and data["paired"]["zero"]["delivered"]["p_value"] <= 1.0
