@@ -223,3 +223,26 @@ def test_suite_results_files_are_the_same_bytes_on_a_rerun_and_carry_their_prove
     assert prov["metric_code_hash"] == bm.metric_code_hash() and prov["command"][:2] == ["evaluate.py", "--suite"]
     assert {r["controller"] for r in data["rows"]} == {"lqr", "zero"} and len(data["rows"]) == 6
     assert [r["controller"] for r in data["leaderboard"]] and data["paired"]["zero"]["delivered"]["p_value"] <= 1.0
+
+
+def test_the_worked_example_plugs_in_by_its_module_name():
+    """examples/plugin_controller.py, named as on the command line, runs on a field scenario."""
+    import dataclasses
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    spec = "examples.plugin_controller:make_controller"
+    import importlib.util
+
+    loc = importlib.util.spec_from_file_location("examples.plugin_controller", root / "examples" /
+                                                 "plugin_controller.py")
+    module = importlib.util.module_from_spec(loc)
+    loc.loader.exec_module(module)
+    sys.modules["examples.plugin_controller"] = module
+    try:
+        factory = bm.load_factory(spec)
+        scenario = dataclasses.replace(suites.get_suite("field").scenarios[0], horizon=8.0)
+        rows = bm.evaluate_controller(factory, suites.Suite("field", 1, (scenario,)), name="pd", physics_dt=0.02)
+        assert rows[0].controller == "pd" and rows[0].peak_swing_deg > 0.0 and rows[0].command_tv > 0.0
+    finally:
+        sys.modules.pop("examples.plugin_controller", None)
