@@ -38,6 +38,16 @@ def _baseline_factory(name: str) -> Callable:
     return factory
 
 
+def _mpc_factory(env):
+    from agents.control.mpc import MPCController
+
+    return MPCController(env=env)
+
+
+#: Rivals built for the field conditions (they read the env's spec through ``env=``), beside the baselines.
+FIELD_RIVALS: dict[str, Callable] = {"mpc": _mpc_factory}
+
+
 def _policy_factory(policy) -> Callable:
     def factory(env):
         return policy
@@ -46,19 +56,21 @@ def _policy_factory(policy) -> Callable:
 
 
 def controller_factories(controllers: str, policies: list, suite: Suite) -> list[tuple[str, Callable, list[str]]]:
-    """(name, factory, notes) for a ``--controllers`` spec (``all``, ``none``, baseline names, or plug-ins
-    ``package.module:factory``) and loaded learned policies (entries of :mod:`agents.evaluation.entries`).  A
+    """(name, factory, notes) for a ``--controllers`` spec (``all``: every baseline and every rival of
+    :data:`FIELD_RIVALS`; ``none``; names; or plug-ins ``package.module:factory``) and loaded learned policies (entries of :mod:`agents.evaluation.entries`).  A
     learned policy whose observation is not the suite's (it names its ``observed`` quantities in its env
     arguments, default LadleCrane-v0's) is left out with a note."""
     names = split_names(controllers)
     if names == ["all"]:
-        names = list(BASELINE_NAMES)
+        names = list(BASELINE_NAMES) + list(FIELD_RIVALS)
     elif names == ["none"]:
         names = []
     out = []
     for name in names:
         if ":" in name:
             out.append((name.rpartition(":")[2], bm.load_factory(name), [f"plug-in {name}"]))
+        elif name in FIELD_RIVALS:
+            out.append((name, FIELD_RIVALS[name], []))
         else:
             baseline_controllers([name])  # ValueError for an unknown name, before anything runs
             out.append((name, _baseline_factory(name), []))

@@ -497,7 +497,9 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         fp_new = 0.0
         if knocks and ep[EP_MASS] > 0.0:
             fp_new = _knock_force(st, ep, g + 1, dt) / ep[EP_MASS]
-        if a != s[S_A] or lpdd != s[S_LDD]:
+        # Re-solve the acceleration state where an input's acceleration jumps (the hoist's by more than its
+        # round-off: l'' is a difference of sampled rates, equal only to round-off within a ramp).
+        if a != s[S_A] or abs(lpdd - s[S_LDD]) > 1e-12 * (abs(lpdd) + 1e-6):
             initial_acceleration(p, x, v, a, lp, lpd, lpdd, s[S_FP], y, dy, ddy, wk)
         x_new = x + v * dt + 0.5 * a * dt * dt
         v_new = v + a * dt
