@@ -64,9 +64,12 @@ def test_evaluation_seeds_are_disjoint_from_every_training_seed():
 # ---- the done time ----------------------------------------------------------------------------------------------
 def test_done_time_is_the_start_of_the_last_run_of_done_samples():
     t = np.arange(10.0)
-    assert dn.done_time(t, [0, 0, 1, 1, 0, 1, 1, 1, 1, 1]) == 5.0
+    assert dn.done_time(t, [0, 0, 1, 1, 0, 1, 1, 1, 1, 1], hold=4.0) == 5.0
     assert dn.done_time(t, [1] * 10) == 0.0
     assert math.isnan(dn.done_time(t, [1] * 9 + [0]))  # not done at the end: never done
+    # done only for the last 3 s: it passes through the band, it is not done (hold 5 s)
+    assert math.isnan(dn.done_time(t, [0] * 6 + [1] * 4))
+    assert dn.done_time(t, [0] * 4 + [1] * 6) == 4.0
     with pytest.raises(ValueError):
         dn.done_time(t, [1, 1])
 

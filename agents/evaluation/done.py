@@ -9,8 +9,9 @@ of an episode's history the move *is done* when all of these hold (the env's del
 * the rope is within ``tolerance`` of its target length and its rate is below ``tolerance``.
 
 The **done time** is the time from which the move stays done until the end of the horizon: the first sample of
-the last run of done samples, if that run reaches the last sample; an episode that is not done at its end is
-*never done* (``nan``) and counts as failed.  Never-done episodes are censored at the horizon by the statistics
+the last run of done samples, if that run reaches the last sample and lasts at least ``DONE_HOLD`` (5 s; a
+payload that drifts into the band in the horizon's last moments is not done, it passes through); an episode that
+is not done at its end is *never done* (``nan``) and counts as failed.  Never-done episodes are censored at the horizon by the statistics
 (:mod:`agents.evaluation.statistics`), never dropped.
 
 Beside it: ``excess`` (done time minus the scenario's lower bound), command total variation (how much the
@@ -27,11 +28,13 @@ import numpy as np
 
 from crane_env.envs.spec import DELIVERY_TOLERANCE
 
-__all__ = ["DONE_TOLERANCE", "command_total_variation", "done_mask", "done_time", "effort_u2", "payload_speed",
+__all__ = ["DONE_HOLD", "DONE_TOLERANCE", "command_total_variation", "done_mask", "done_time", "effort_u2", "payload_speed",
            "tail_mean_error"]
 
 #: The done test's band [m] and speed threshold [m/s] (the env's delivery tolerance).
 DONE_TOLERANCE = DELIVERY_TOLERANCE
+#: The shortest final run of done samples that counts as done [s].
+DONE_HOLD = 5.0
 
 
 def payload_speed(trolley_velocity, swing_angle, swing_rate, pendulum_length, pendulum_rate=0.0):
@@ -53,9 +56,10 @@ def done_mask(target, trolley_position, trolley_velocity, payload_position, payl
             & (np.abs(np.asarray(rope_rate, dtype=float)) <= tol))
 
 
-def done_time(t, done) -> float:
+def done_time(t, done, hold: float = DONE_HOLD) -> float:
     """The time from which ``done`` holds to the end (the first sample of its last run of True values that
-    reaches the last sample), or ``nan`` when the last sample is not done."""
+    reaches the last sample), or ``nan`` when the last sample is not done or that run is shorter than ``hold``
+    seconds."""
     t = np.asarray(t, dtype=float)
     d = np.asarray(done, dtype=bool)
     if t.shape != d.shape or t.ndim != 1 or t.size == 0:
@@ -63,7 +67,8 @@ def done_time(t, done) -> float:
     if not d[-1]:
         return math.nan
     not_done = np.flatnonzero(~d)
-    return float(t[0] if not_done.size == 0 else t[not_done[-1] + 1])
+    start = float(t[0] if not_done.size == 0 else t[not_done[-1] + 1])
+    return start if t[-1] - start >= hold - 1e-9 else math.nan
 
 
 def command_total_variation(commands) -> float:
