@@ -44,8 +44,23 @@ def _mpc_factory(env):
     return MPCController(env=env)
 
 
-#: Rivals built for the field conditions (they read the env's spec through ``env=``), beside the baselines.
-FIELD_RIVALS: dict[str, Callable] = {"mpc": _mpc_factory}
+def _lqg_factory(env):
+    from agents.control.field_controllers import LQGController
+
+    return LQGController(env=env)
+
+
+def _tracking_lqg_factory(env):
+    from agents.control.field_controllers import TrackingLQGController
+
+    return TrackingLQGController(env=env)
+
+
+#: Rivals built for the field conditions (they read the env's spec through ``env=``), beside the baselines:
+#: LQG (estimator + LQR, dead-time predictor), LQG tracking the zv_fast plan re-planned on the identified length,
+#: and the MPC.
+FIELD_RIVALS: dict[str, Callable] = {"lqg": _lqg_factory, "zv_fast_lqg": _tracking_lqg_factory,
+                                     "mpc": _mpc_factory}
 
 
 def _policy_factory(policy) -> Callable:
