@@ -64,6 +64,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from crane_env.envs.config import EnvConfig
+from crane_env.envs.kernel import axis_limits as _limits  # the env's own speed limit and rail-end brake
 from crane_env.envs.spec import QUANTITY_INDEX
 from crane_env.physics._jit import cached_njit
 
@@ -145,39 +146,6 @@ def _lag_segment(a, u, d, tau):
         return u, u * d
     e = math.exp(-d / tau)
     return u + (a - u) * e, u * d + (a - u) * tau * (1.0 - e)
-
-
-@cached_njit(inline="always")
-def _rail_end_limit(a, x, v, h, a_max, edge):
-    """The env's end-limit brake, in the frame where the rail end ``edge`` lies ahead: keep ``a`` unless the
-    trolley would pass the edge in the substep or end it unable to stop before the edge at a_max."""
-    v1 = v + a * h
-    x1 = x + v * h + 0.5 * a * h * h
-    if v1 > 0.0:
-        ok = x1 <= edge and v1 * v1 <= 2.0 * a_max * (edge - x1)
-    elif v > 0.0:
-        ok = a < 0.0 and x + v * v / (-2.0 * a) <= edge
-    else:
-        ok = True
-    if ok:
-        return a
-    room = edge - x
-    if v > 0.0 and room > 0.0:
-        return min(a, -min(v * v / (2.0 * room), v / h))
-    return min(a, -v / h)
-
-
-@cached_njit(inline="always")
-def _limits(u, x, v, h, a_max, v_max, low, high):
-    """The trolley's acceleration over a substep for the drive output u: speed limit, then rail-end brake."""
-    a = u
-    v_new = v + a * h
-    if v_new > v_max:
-        a = (v_max - v) / h
-    elif v_new < -v_max:
-        a = (-v_max - v) / h
-    a = _rail_end_limit(a, x, v, h, a_max, high)
-    return -_rail_end_limit(-a, -x, -v, h, a_max, -low)
 
 
 @cached_njit(inline="always")

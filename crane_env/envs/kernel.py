@@ -273,6 +273,10 @@ def _limits(cmd, x, v, dt, a_max, v_max, low, high):
     return a
 
 
+#: The env's limits of an axis over a substep, public for models of the env (the field estimator predicts with it).
+axis_limits = _limits
+
+
 # ---- the trolley drive ------------------------------------------------------------------------------------------
 @cached_njit(inline="always")
 def _lag_segment(a, u, d, tau):
