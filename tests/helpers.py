@@ -1,8 +1,10 @@
-"""Helpers shared by the physics tests."""
+"""Helpers shared by the tests."""
 
 from __future__ import annotations
 
 import dataclasses
+
+import numpy as np
 
 from crane_env import CraneParams
 
@@ -21,3 +23,19 @@ class _PackedOnce(CraneParams):
 def packed_once(p: CraneParams) -> CraneParams:
     """A copy of ``p`` that computes its packed parameter vector only once."""
     return _PackedOnce(**{f.name: getattr(p, f.name) for f in dataclasses.fields(CraneParams)})
+
+
+def assert_same_infos(got, want, where):
+    """Vector-env infos equal, key by key, dtype by dtype (masks and object arrays included)."""
+    assert got.keys() == want.keys(), (where, sorted(set(got) ^ set(want)))
+    for key, w in want.items():
+        g = got[key]
+        if isinstance(w, dict):
+            assert_same_infos(g, w, f"{where}/{key}")
+        elif w.dtype == object:
+            assert g.dtype == object, (where, key)
+            for gi, wi in zip(g, w):
+                assert (gi is None and wi is None) or np.array_equal(gi, wi), (where, key, g, w)
+        else:
+            assert g.dtype == w.dtype, (where, key, g.dtype, w.dtype)
+            np.testing.assert_array_equal(g, w, err_msg=f"{where}: info[{key!r}]")

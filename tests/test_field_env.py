@@ -25,6 +25,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from helpers import assert_same_infos
+
 import crane_env  # noqa: F401  (registers the env ids)
 from crane_env import CraneParams, LadleCraneEnv, StationaryProfile, TrapezoidalProfile, simulate
 from crane_env.envs.spec import FIELD_KWARGS, QUANTITY_NAMES, decode_observation, encode_observation
@@ -493,21 +495,6 @@ def test_knock_rate_draws_random_knocks():
 
 
 # ---- the vector env ------------------------------------------------------------------------------------------------
-def assert_same_infos(got, want, where):
-    assert got.keys() == want.keys(), (where, sorted(set(got) ^ set(want)))
-    for key, w in want.items():
-        g = got[key]
-        if isinstance(w, dict):
-            assert_same_infos(g, w, f"{where}/{key}")
-        elif w.dtype == object:
-            assert g.dtype == object, (where, key)
-            for gi, wi in zip(g, w):
-                assert (gi is None and wi is None) or np.array_equal(gi, wi), (where, key, g, w)
-        else:
-            assert g.dtype == w.dtype, (where, key, g.dtype, w.dtype)
-            np.testing.assert_array_equal(g, w, err_msg=f"{where}: info[{key!r}]")
-
-
 @pytest.mark.parametrize("hoist_control", [False, True])
 @pytest.mark.parametrize("threshold", [1, 10**6])
 def test_field_vector_env_is_bit_identical_to_single_envs(threshold, hoist_control):

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
+from helpers import assert_same_infos
+
 import crane_env
 from crane_env.envs.kernel import F_STATUS, O_TH
 from crane_env.envs.spec import OBS_SIZE
@@ -31,21 +33,6 @@ def scripted_actions(obs, t):
     a[2] = 1.0
     a[3] = np.sin(0.1 * t)
     return a[:, None].astype(np.float32)
-
-
-def assert_same_infos(got, want, where):
-    assert got.keys() == want.keys(), (where, sorted(set(got) ^ set(want)))
-    for key, w in want.items():
-        g = got[key]
-        if isinstance(w, dict):
-            assert_same_infos(g, w, f"{where}/{key}")
-        elif w.dtype == object:
-            assert g.dtype == object, (where, key)
-            for gi, wi in zip(g, w):
-                assert (gi is None and wi is None) or np.array_equal(gi, wi), (where, key, g, w)
-        else:
-            assert g.dtype == w.dtype, (where, key, g.dtype, w.dtype)
-            np.testing.assert_array_equal(g, w, err_msg=f"{where}: info[{key!r}]")
 
 
 def test_make_vec_returns_the_batched_env_with_gymnasium_metadata():
