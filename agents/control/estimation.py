@@ -64,7 +64,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from crane_env.envs.config import EnvConfig
-from crane_env.envs.kernel import axis_limits as _limits  # the env's own speed limit and rail-end brake
+from crane_env.envs.kernel import axis_limits as _limits  # the env's own models: speed limit and rail-end brake,
+from crane_env.envs.kernel import hoist_move as _trapezoid  # automatic hoist move,
+from crane_env.envs.kernel import lag_segment as _lag_segment  # drive lag over a segment
 from crane_env.envs.spec import QUANTITY_INDEX
 from crane_env.physics._jit import cached_njit
 
@@ -93,35 +95,6 @@ Q_X, Q_V, Q_TH, Q_OM, Q_ROPE, Q_ROPE_ERR, Q_ERR, Q_MASS, Q_SIZE = range(9)
 
 
 # ---- pieces -------------------------------------------------------------------------------------------------
-@cached_njit(inline="always")
-def _trapezoid(t, start, end, v_max, a_max):
-    """Position and speed at time t of the fastest rest-to-rest move from ``start`` to ``end`` at speed and
-    acceleration limits (the env's automatic hoist move)."""
-    dist = abs(end - start)
-    sign = 1.0 if end >= start else -1.0
-    if t <= 0.0 or dist == 0.0:
-        return start, 0.0
-    t_acc = v_max / a_max
-    if dist < v_max * t_acc:
-        v_pk = math.sqrt(dist * a_max)
-        t_acc = v_pk / a_max
-        t_cruise = 0.0
-    else:
-        v_pk = v_max
-        t_cruise = (dist - v_max * t_acc) / v_max
-    t_end = 2.0 * t_acc + t_cruise
-    if t < t_acc:
-        pos, vel = 0.5 * a_max * t * t, a_max * t
-    elif t < t_acc + t_cruise:
-        pos, vel = 0.5 * a_max * t_acc * t_acc + v_pk * (t - t_acc), v_pk
-    elif t < t_end:
-        r = t_end - t
-        pos, vel = dist - 0.5 * a_max * r * r, a_max * r
-    else:
-        pos, vel = dist, 0.0
-    return start + sign * pos, sign * vel
-
-
 @cached_njit
 def trapezoid(t, start, end, v_max, a_max):
     """Position [m] and speed [m/s] at time ``t`` [s] of the fastest rest-to-rest move from ``start`` to ``end``
@@ -136,16 +109,6 @@ def _rope(row, lay, cf, t):
     if cf[CF_HOIST] < 0.5:
         return start, 0.0
     return _trapezoid(t - cf[CF_T0], start, row[lay[L_ROPE1]], cf[CF_HVMAX], cf[CF_HAMAX])
-
-
-@cached_njit(inline="always")
-def _lag_segment(a, u, d, tau):
-    """First-order lag a' = (u - a) / tau under a constant u for the time d (tau, d in substeps; tau = 0: no lag):
-    (value at the end, integral over the segment)."""
-    if tau <= 0.0:
-        return u, u * d
-    e = math.exp(-d / tau)
-    return u + (a - u) * e, u * d + (a - u) * tau * (1.0 - e)
 
 
 @cached_njit(inline="always")

@@ -68,6 +68,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from crane_env.envs.kernel import lag_segment as _lag_segment  # the env's drive lag over a segment
 from crane_env.envs.spec import QUANTITY_INDEX, decode_observation
 
 from .controllers import Controller
@@ -526,15 +527,6 @@ def _kalman_update(x, p, z, h, r):
     x = x + gain @ (z - h @ x)
     p = p - gain @ h @ p
     return x, 0.5 * (p + p.T)
-
-
-def _lag_segment(a, u, d, tau):
-    """First-order lag a' = (u - a) / tau under constant u for the time d (d, tau in substeps): (value at the end,
-    integral over the segment in substeps) -- the kernel's drive model (tau = 0: a = u at once)."""
-    if tau <= 0.0:
-        return u, u * d
-    e = math.exp(-d / tau)
-    return u + (a - u) * e, u * d + (a - u) * tau * (1.0 - e)
 
 
 # ---- the controller --------------------------------------------------------------------------------------------

@@ -273,10 +273,6 @@ def _limits(cmd, x, v, dt, a_max, v_max, low, high):
     return a
 
 
-#: The env's limits of an axis over a substep, public for models of the env (the field estimator predicts with it).
-axis_limits = _limits
-
-
 # ---- the trolley drive ------------------------------------------------------------------------------------------
 @cached_njit(inline="always")
 def _lag_segment(a, u, d, tau):
@@ -366,6 +362,13 @@ def _knock_force(st, ep, e, dt):
         if first <= e < first + n_push:
             force += ep[EP_KNOCK_J + k] / duration
     return force
+
+
+#: The env's own models, public for models of the env (the field estimator and the MPC predict with them): the
+#: limits of an axis over a substep, the drive's lag over a segment, the automatic hoist move.
+axis_limits = _limits
+lag_segment = _lag_segment
+hoist_move = _trapezoid
 
 
 # ---- sensors ----------------------------------------------------------------------------------------------------
