@@ -153,6 +153,31 @@ def test_trolley_time_bound_is_bang_coast_bang():
     assert suites.trolley_time_bound(-24.0, 0.5, 1.2) == suites.trolley_time_bound(24.0, 0.5, 1.2)
 
 
+def test_trolley_time_bound_with_an_end_speed_is_reached_by_its_own_profile():
+    """The bound with an end speed: a rigid trolley that accelerates at a_max to v_max (or a peak), cruises and
+    brakes at a_max from the latest moment covers exactly the distance at exactly the end speed in that time
+    (integrated here step by step), and it is shorter than the rest-to-rest time."""
+    a, v, vf = 0.5, 1.2, 0.02
+    for d in (23.98, 1.5, 0.0003):
+        t_bound = suites.trolley_time_bound(d, a, v, vf)
+        assert t_bound < suites.trolley_time_bound(d, a, v) + 1e-12
+        # simulate: full acceleration until braking at a_max would just end at vf at distance d
+        h = 1e-5
+        x = speed = t = 0.0
+        while True:
+            brake = (speed * speed - vf * vf) / (2 * a) if speed > vf else 0.0
+            if x + brake >= d and speed >= vf:
+                acc = -a
+            else:
+                acc = a if speed < v else 0.0
+            speed = min(speed + acc * h, v)
+            x += speed * h
+            t += h
+            if x >= d - 1e-9 and (speed <= vf + a * h or acc > 0):
+                break
+        assert t == pytest.approx(t_bound, abs=2e-3)
+
+
 def test_lower_bound_adds_the_dead_time_and_takes_the_hoist_when_it_is_slower():
     from crane_env.envs.config import EnvConfig
     from crane_env.envs.resets import Episode
@@ -161,9 +186,35 @@ def test_lower_bound_adds_the_dead_time_and_takes_the_hoist_when_it_is_slower():
     cfg = EnvConfig(hoist_max_speed=0.15, hoist_max_acceleration=0.2)
     p = CraneParams()
     trolley = Episode(p, 2.25, 26.25, 0.0, drive_delay=0.2, rope_start=5.7, rope_target=5.7)
-    assert suites.lower_bound(cfg, trolley) == pytest.approx(22.4 + 0.2)
+    assert suites.lower_bound(cfg, trolley, tolerance=0.0) == pytest.approx(22.4 + 0.2)
+    tol = 0.02
+    assert suites.lower_bound(cfg, trolley) == pytest.approx(
+        suites.trolley_time_bound(24.0 - tol, cfg.max_acceleration, cfg.max_speed, tol) + 0.2)
+    assert suites.lower_bound(cfg, trolley) < 22.4 + 0.2
     hoist = Episode(p, 10.0, 11.0, 0.0, rope_start=4.0, rope_target=8.0)
-    assert suites.lower_bound(cfg, hoist) == pytest.approx(4.0 / 0.15 + 0.15 / 0.2)
+    assert suites.lower_bound(cfg, hoist, tolerance=0.0) == pytest.approx(4.0 / 0.15 + 0.15 / 0.2)
+    assert suites.lower_bound(cfg, hoist) == pytest.approx(
+        suites.trolley_time_bound(4.0 - tol, 0.2, 0.15, tol))
+    parked = Episode(p, 13.0, 13.0, 0.0, rope_start=5.7, rope_target=5.7)
+    assert suites.lower_bound(cfg, parked) == 0.0
+
+
+def test_lower_bound_counts_a_knock_the_payload_cannot_be_done_across():
+    """1500 N s on 20 t is 0.075 m/s, more than the 2 x 0.02 m/s a done payload may change plus what the rope can
+    do over the 0.2 s knock: the bound is the knock's time.  On 40 t (0.0375 m/s) it is not."""
+    import dataclasses
+
+    from crane_env.envs.config import EnvConfig
+    from crane_env.envs.resets import Episode
+    from crane_env.physics.params import CraneParams
+
+    cfg = EnvConfig()
+    light = Episode(CraneParams(payload_mass=20000.0), 13.0, 13.0, 0.0, knocks=((70.0, -1500.0),))
+    assert suites.lower_bound(cfg, light) == 70.0
+    heavy = Episode(CraneParams(payload_mass=40000.0), 13.0, 13.0, 0.0, knocks=((70.0, -1500.0),))
+    assert suites.lower_bound(cfg, heavy) == 0.0
+    moving = dataclasses.replace(light, target=26.25, start=2.25, knocks=((8.0, 1500.0),))
+    assert suites.lower_bound(cfg, moving) == suites.lower_bound(cfg, dataclasses.replace(moving, knocks=()))
 
 
 # ---- the plug-in ------------------------------------------------------------------------------------------------
@@ -249,3 +300,39 @@ def test_the_worked_example_plugs_in_by_its_module_name():
         assert rows[0].controller == "pd" and rows[0].peak_swing_deg > 0.0 and rows[0].command_tv > 0.0
     finally:
         sys.modules.pop("examples.plugin_controller", None)
+
+
+def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run(tmp_path, monkeypatch, capsys):
+    """``evaluate.py --suite field``: the results files, the wall-clock timing file and both plots; a shipped
+    policy trained on LadleCrane-v0's observation is a 'not run' row naming the quantity the field env does not
+    sense; the kept histories agree with the rows; --update-readme refuses a quick run."""
+    import dataclasses
+    import json
+
+    import evaluate
+    from agents.evaluation import suite_report as sr
+
+    full = suites.get_suite("field")
+    picked = tuple(dataclasses.replace(s, horizon=6.0) for s in full.scenarios if s.name in ("drive/0", "camera/0"))
+    monkeypatch.setattr(suites, "get_suite", lambda name: suites.Suite("field", full.version, picked))
+    out = tmp_path / "out"
+    assert evaluate.main(["--suite", "field", "--controllers", "zero,lqr", "--policies", "ppo", "--physics-dt",
+                          "0.02", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "| - | ppo | not run: it observes midspan_deflection" in text
+    assert "| lqr |" in text and "decision mean [ms]" in text
+    for name in ("field_results.csv", "field_results.json", "field_report.md", "field_timing.json",
+                 "plots/field_done_times.png", "plots/field_histories.png"):
+        assert (out / name).stat().st_size > 0, name
+    timing = json.loads((out / "field_timing.json").read_text())["controllers"]
+    assert set(timing) == {"zero", "lqr"} and all(t["decision_ms_mean"] > 0.0 for t in timing.values())
+    histories: dict = {}
+    rows = bm.evaluate_controller(sr.controller_factories("lqr", [], suites.Suite("field", 1, picked))[0][1],
+                                  suites.Suite("field", 1, picked), name="lqr", physics_dt=0.02,
+                                  histories=histories, history_scenarios={"camera/0"})
+    assert list(histories) == [("lqr", "camera/0")]
+    h = histories[("lqr", "camera/0")]
+    assert h["time"].size == h["command"].size == 61 and h["time"][-1] == pytest.approx(6.0)
+    assert h["lower_bound"] == next(r.lower_bound for r in rows if r.scenario == "camera/0")
+    assert evaluate.main(["--suite", "field", "--quick", "--controllers", "zero", "--policies", "none",
+                          "--update-readme", "--out", str(out)]) == 2

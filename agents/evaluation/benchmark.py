@@ -36,7 +36,7 @@ from .metrics import iso_weighted_rms, residual_rms
 from .statistics import censored, clopper_pearson, mcnemar_exact, paired_bootstrap, restricted_mean
 from .suites import Scenario, Suite, lower_bound
 
-__all__ = ["ScenarioResult", "evaluate_controller", "family_table", "leaderboard", "load_factory", "metric_code_hash",
+__all__ = ["HISTORY_KEYS", "ScenarioResult", "evaluate_controller", "family_table", "leaderboard", "load_factory", "metric_code_hash",
            "paired_table", "rows_as_dicts"]
 
 
@@ -114,7 +114,13 @@ def _scenario_metrics(name: str, scenario: Scenario, bound: float, tr: dict, com
     )
 
 
-def _run_chunk(name: str, factory: Callable, chunk: list[Scenario], physics_dt: float) -> list[ScenarioResult]:
+#: What :func:`evaluate_controller` keeps of a scenario's history when asked (``histories=``), at the control steps.
+HISTORY_KEYS = ("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "swing_angle",
+                "payload_position", "rope_length", "command")
+
+
+def _run_chunk(name: str, factory: Callable, chunk: list[Scenario], physics_dt: float, timings: list | None = None,
+               histories: dict | None = None, history_scenarios=()) -> list[ScenarioResult]:
     first = chunk[0]
     kwargs = first.env_arguments(physics_dt=physics_dt, record_substeps=True)
     venv = LadleCraneVectorEnv(len(chunk), **kwargs)
@@ -134,7 +140,10 @@ def _run_chunk(name: str, factory: Callable, chunk: list[Scenario], physics_dt: 
     state = None
     starts = np.ones(len(chunk), dtype=bool)
     for k in range(config.max_episode_steps):
+        t_decide = time.perf_counter()
         action, state = controller.predict(obs, state=state, episode_start=starts, deterministic=True)
+        if timings is not None:
+            timings.append((time.perf_counter() - t_decide) / len(chunk))
         starts = np.zeros(len(chunk), dtype=bool)
         action = np.asarray(action, dtype=np.float32).reshape(len(chunk), -1)
         commands.append(np.clip(action[:, 0], -1.0, 1.0) * config.max_acceleration)
@@ -161,16 +170,30 @@ def _run_chunk(name: str, factory: Callable, chunk: list[Scenario], physics_dt: 
         tr["target"] = episodes[i].target
         tr["target_rope_length"] = target_rope[i]
         out.append(_scenario_metrics(name, scenario, bounds[i], tr, cmd[:steps, i], failures[i]))
+        if histories is not None and scenario.name in history_scenarios:
+            every = config.n_substeps
+            kept = {key: tr[key][::every].copy() for key in HISTORY_KEYS if key in tr}
+            kept["command"] = np.append(cmd[:steps, i], np.nan)[:kept["time"].size]
+            kept["target"] = float(tr["target"])
+            kept["lower_bound"] = bounds[i]
+            kept["done_time"] = out[-1].done_time
+            histories[(name, scenario.name)] = kept
     return out
 
 
 def evaluate_controller(factory: Callable, suite: Suite, *, name: str = "controller", physics_dt: float = 0.002,
-                        batch: int = 16, log: Callable | None = None) -> list[ScenarioResult]:
-    """Run the controller made by ``factory(env)`` on every scenario of ``suite``; one row per scenario."""
+                        batch: int = 16, log: Callable | None = None, timings: list | None = None,
+                        histories: dict | None = None, history_scenarios=()) -> list[ScenarioResult]:
+    """Run the controller made by ``factory(env)`` on every scenario of ``suite``; one row per scenario.
+
+    ``timings``: a list that receives, per control step, the wall time of the ``predict`` call divided by the
+    number of envs it decided for [s] (wall clock: never part of the rows).  ``histories``: a dict that receives,
+    for every scenario named in ``history_scenarios``, ``{(name, scenario name): {key: array}}`` with
+    :data:`HISTORY_KEYS` at the control steps, the target, the lower bound and the done time."""
     results = []
     t0 = time.perf_counter()
     for chunk in _groups(suite, batch):
-        results += _run_chunk(name, factory, chunk, physics_dt)
+        results += _run_chunk(name, factory, chunk, physics_dt, timings, histories, history_scenarios)
         if log:
             log(f"{name}: {len(results)}/{len(suite.scenarios)} scenarios ({time.perf_counter() - t0:.0f} s)")
     return results

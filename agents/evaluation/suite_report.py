@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -20,13 +21,16 @@ from dataclasses import asdict
 from importlib import metadata
 from pathlib import Path
 
+import numpy as np
+
 from agents.control.controllers import BASELINE_NAMES, baseline_controllers
 
 from . import benchmark as bm
 from .entries import split_names
 from .suites import Suite
 
-__all__ = ["controller_factories", "markdown", "provenance", "run_suite", "write_results"]
+__all__ = ["FIELD_RIVALS", "controller_factories", "markdown", "provenance", "run_suite", "timing_markdown",
+           "write_results"]
 
 _VERSIONED = ("numpy", "scipy", "numba", "gymnasium", "stable-baselines3", "torch", "casadi")
 
@@ -50,16 +54,20 @@ def _lqg_factory(env):
     return LQGController(env=env)
 
 
-def _tracking_lqg_factory(env):
-    from agents.control.field_controllers import TrackingLQGController
+def _tracking_lqg_factory(shaper: str) -> Callable:
+    def factory(env):
+        from agents.control.field_controllers import TrackingLQGController
 
-    return TrackingLQGController(env=env)
+        return TrackingLQGController(shaper, env=env)
+
+    return factory
 
 
 #: Rivals built for the field conditions (they read the env's spec through ``env=``), beside the baselines:
-#: LQG (estimator + LQR, dead-time predictor), LQG tracking the zv_fast plan re-planned on the identified length,
-#: and the MPC.
-FIELD_RIVALS: dict[str, Callable] = {"lqg": _lqg_factory, "zv_fast_lqg": _tracking_lqg_factory,
+#: LQG (estimator + LQR, dead-time predictor), LQG tracking the fastest ZV-, ZVD- and EI-shaped plans re-planned
+#: on the identified length (the robust shapers planned on the measured rope), and the MPC.
+FIELD_RIVALS: dict[str, Callable] = {"lqg": _lqg_factory, "zv_fast_lqg": _tracking_lqg_factory("zv"),
+                                     "zvd_lqg": _tracking_lqg_factory("zvd"), "ei_lqg": _tracking_lqg_factory("ei"),
                                      "mpc": _mpc_factory}
 
 
@@ -70,11 +78,12 @@ def _policy_factory(policy) -> Callable:
     return factory
 
 
-def controller_factories(controllers: str, policies: list, suite: Suite) -> list[tuple[str, Callable, list[str]]]:
+def controller_factories(controllers: str, policies: list, suite: Suite,
+                         skipped: list | None = None) -> list[tuple[str, Callable, list[str]]]:
     """(name, factory, notes) for a ``--controllers`` spec (``all``: every baseline and every rival of
     :data:`FIELD_RIVALS`; ``none``; names; or plug-ins ``package.module:factory``) and loaded learned policies (entries of :mod:`agents.evaluation.entries`).  A
     learned policy whose observation is not the suite's (it names its ``observed`` quantities in its env
-    arguments, default LadleCrane-v0's) is left out with a note."""
+    arguments, default LadleCrane-v0's) is left out with a note (appended to ``skipped`` as (name, reason))."""
     names = split_names(controllers)
     if names == ["all"]:
         names = list(BASELINE_NAMES) + list(FIELD_RIVALS)
@@ -93,8 +102,12 @@ def controller_factories(controllers: str, policies: list, suite: Suite) -> list
     for entry in policies:
         trained = (entry.env_kwargs or {}).get("observed")
         if _names(trained) != _names(observed):
-            print(f"note: policy {entry.name!r} skipped on suite {suite.name!r}: it observes "
-                  f"{_names(trained)}, the suite's env observes {_names(observed)}")
+            missing = [q for q in _names(trained) if q not in _names(observed)]
+            reason = (f"it observes {', '.join(missing)}, which the suite's env does not sense" if missing else
+                      f"it observes {_names(trained)}, the suite's env {_names(observed)}")
+            print(f"note: policy {entry.name!r} skipped on suite {suite.name!r}: {reason}")
+            if skipped is not None:
+                skipped.append((entry.name, reason))
             continue
         out.append((entry.name, _policy_factory(entry.predictor), list(entry.notes)))
     return out
@@ -106,14 +119,38 @@ def _names(observed) -> tuple[str, ...]:
     return observed_names(observed)
 
 
-def run_suite(suite: Suite, factories, *, physics_dt: float, batch: int, log=None) -> list:
+def run_suite(suite: Suite, factories, *, physics_dt: float, batch: int, log=None, timing: dict | None = None,
+              histories: dict | None = None) -> list:
+    """Every controller on every scenario.  ``timing`` receives per controller the decision time per env and
+    control step (mean and 99th percentile [ms]) and the controller's wall time [s]; ``histories`` the histories
+    of :func:`agents.evaluation.suite_plots.history_scenarios`."""
+    from .suite_plots import history_scenarios
+
     rows = []
+    wanted = set(history_scenarios(suite)) if histories is not None else ()
     for name, factory, _ in factories:
         t0 = time.perf_counter()
-        rows += bm.evaluate_controller(factory, suite, name=name, physics_dt=physics_dt, batch=batch, log=log)
+        steps: list[float] = []
+        rows += bm.evaluate_controller(factory, suite, name=name, physics_dt=physics_dt, batch=batch, log=log,
+                                       timings=steps, histories=histories, history_scenarios=wanted)
+        wall = time.perf_counter() - t0
+        if timing is not None:
+            ms = 1e3 * np.asarray(steps)
+            timing[name] = {"decision_ms_mean": float(ms.mean()), "decision_ms_p99": float(np.percentile(ms, 99)),
+                            "wall_time_s": wall}
         if log:
-            log(f"{name}: done in {time.perf_counter() - t0:.1f} s")
+            log(f"{name}: done in {wall:.1f} s")
     return rows
+
+
+def timing_markdown(timing: dict, batch: int) -> str:
+    """The wall-clock table (not part of the results files: it changes from run to run)."""
+    lines = [f"Decision time per env and control step (the controller's `predict` on a batch of up to {batch} envs, "
+             "divided by the batch; wall clock on this machine) and each controller's wall time for the suite:", "",
+             "| controller | decision mean [ms] | decision p99 [ms] | suite wall time [s] |", "|---|---|---|---|"]
+    for name, t in timing.items():
+        lines.append(f"| {name} | {t['decision_ms_mean']:.3f} | {t['decision_ms_p99']:.3f} | {t['wall_time_s']:.0f} |")
+    return "\n".join(lines) + "\n"
 
 
 def provenance(suite: Suite, command: list[str], physics_dt: float) -> dict:
@@ -133,13 +170,14 @@ def _fmt(x, spec="{:.2f}") -> str:
     return "never" if isinstance(x, float) and math.isnan(x) else spec.format(x)
 
 
-def markdown(suite: Suite, rows: list, reference: str | None) -> str:
+def markdown(suite: Suite, rows: list, reference: str | None, skipped: list | None = None) -> str:
     board = bm.leaderboard(rows)
     lines = [f"### Leaderboard: suite {suite.label()}", "",
              f"Ranked by restricted mean done time (never done = the {max(sc.horizon for sc in suite.scenarios):g} s "
              "horizon; ties by residual swing). "
-             "Excess: done time minus the scenario's lower bound (rigid trolley at a_max, v_max plus the dead "
-             "time; the hoist's minimum time when slower).", "",
+             "Excess: done time minus the scenario's lower bound (the rigid trolley's minimum time into the "
+             "0.02 m band at a_max, v_max plus the dead time; the hoist's when slower; a knock's time when the "
+             "payload cannot be done across it).", "",
              "| rank | controller | mean done time [s] | mean excess [s] | delivered [95 % CI] | residual swing "
              "[deg] | peak swing [deg] | W_k cabin [m/s^2] | command TV [m/s^2] | effort [m^2/s^3] |",
              "|---|---|---|---|---|---|---|---|---|---|"]
@@ -148,6 +186,8 @@ def markdown(suite: Suite, rows: list, reference: str | None) -> str:
                      f"{r['mean_excess']:.2f} | {100 * r['delivered']:.0f} % [{100 * r['delivered_low']:.0f}, "
                      f"{100 * r['delivered_high']:.0f}] | {r['residual_swing_deg']:.3f} | {r['peak_swing_deg']:.2f} | "
                      f"{r['wk_cabin_rms']:.4f} | {r['command_tv']:.1f} | {r['effort_u2']:.2f} |")
+    for name, reason in skipped or ():
+        lines.append(f"| - | {name} | not run: {reason} | | | | | | | |")
     fam = bm.family_table(rows)
     names = [r["controller"] for r in board]
     lines += ["", "### Mean excess over the lower bound per family [s] (delivered share)", "",
@@ -202,8 +242,11 @@ def _clean(x):
 
 
 def suite_main(args, argv, learned_entries: list) -> int:
-    """``evaluate.py --suite``: run, print, write (into ``args.out`` or a fresh scratch folder)."""
+    """``evaluate.py --suite``: run, print, write (into ``args.out`` or a fresh scratch folder), plot, and with
+    ``--update-readme`` rewrite the README's ``benchmark_<suite>`` block."""
     import tempfile
+
+    from crane_env.docblocks import README, update_readme_block
 
     from .suites import get_suite
 
@@ -215,24 +258,59 @@ def suite_main(args, argv, learned_entries: list) -> int:
         for s in suite.scenarios:
             firsts.setdefault(s.family, dataclasses.replace(s, horizon=min(s.horizon, 20.0)))
         suite = Suite(suite.name, suite.version, tuple(firsts.values()))
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"ladlecrane-{suite.name}-"))
+    report_dir = os.path.relpath(out.resolve(), README.parent)
+    if args.update_readme and (report_dir.startswith("..") or args.quick):
+        print(f"evaluate.py: --update-readme needs the full suite and --out inside {README.parent} (the README "
+              f"links to the report), got {out}{' with --quick' if args.quick else ''}", file=sys.stderr)
+        return 2
     physics_dt = args.physics_dt
-    factories = controller_factories(args.controllers, learned_entries, suite)
+    skipped: list = []
+    factories = controller_factories(args.controllers, learned_entries, suite, skipped)
     if not factories:
         print("evaluate.py: nothing to evaluate on the suite", file=sys.stderr)
         return 2
     names = [n for n, _, _ in factories]
     reference = args.reference if args.reference in names else names[0]
-    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"ladlecrane-{suite.name}-"))
     print(f"note: suite {suite.label()}; output folder {out}", file=sys.stderr)
     t0 = time.perf_counter()
+    timing: dict = {}
+    histories: dict | None = None if args.no_plots else {}
     rows = run_suite(suite, factories, physics_dt=physics_dt, batch=args.batch,
-                     log=lambda m: print(m, file=sys.stderr, flush=True))
-    text = markdown(suite, rows, reference)
+                     log=lambda m: print(m, file=sys.stderr, flush=True), timing=timing, histories=histories)
+    wall = time.perf_counter() - t0
+    text = markdown(suite, rows, reference, skipped)
+    timing_text = timing_markdown(timing, args.batch)
     print(text)
+    print(timing_text)
     written = write_results(out, suite, rows, reference, provenance(suite, command_of(argv), physics_dt), text)
-    print(f"wrote {', '.join(str(p) for p in written)} ({len(rows)} episodes, {time.perf_counter() - t0:.0f} s)",
-          file=sys.stderr)
+    timing_path = out / f"{suite.name}_timing.json"
+    timing_path.write_text(json.dumps({"batch": args.batch, "episodes": len(rows), "wall_time_s": wall,
+                                       "controllers": timing}, indent=1, sort_keys=True) + "\n")
+    written.append(timing_path)
+    if histories is not None:
+        from .suite_plots import plot_done_times, plot_histories
+
+        (out / "plots").mkdir(exist_ok=True)
+        plot_done_times(rows, suite, out / "plots" / f"{suite.name}_done_times.png")
+        plot_histories(histories, suite, out / "plots" / f"{suite.name}_histories.png")
+        written += [out / "plots" / f"{suite.name}_done_times.png", out / "plots" / f"{suite.name}_histories.png"]
+    print(f"wrote {', '.join(str(p) for p in written)} ({len(rows)} episodes, {wall:.0f} s)", file=sys.stderr)
+    if args.update_readme:
+        block = readme_block(suite, text, timing_text, report_dir, len(rows), wall, command_of(argv))
+        if update_readme_block(f"benchmark_{suite.name}", block):
+            print(f"updated {README} block benchmark_{suite.name}", file=sys.stderr)
     return 0
+
+
+def readme_block(suite: Suite, text: str, timing_text: str, report_dir: str, episodes: int, wall: float,
+                 command: list[str]) -> str:
+    """The README's excerpt: the leaderboard (the report's first table), the timing, links to the report."""
+    leaderboard = text.split("\n### ", 1)[0].split("\n", 1)[1]  # the first table, without its heading
+    return (f"Suite {suite.label()}, generated by `python {' '.join(command)}` ({episodes} episodes, "
+            f"{wall / 60:.1f} min on this machine); per-family and paired tables in "
+            f"[{report_dir}/{suite.name}_report.md]({report_dir}/{suite.name}_report.md), plots in "
+            f"[{report_dir}/plots]({report_dir}/plots).\n\n" + leaderboard.strip() + "\n\n" + timing_text)
 
 
 def command_of(argv) -> list[str]:

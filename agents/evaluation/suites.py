@@ -26,6 +26,8 @@ import gymnasium as gym
 import crane_env  # noqa: F401  (registers the env ids the scenarios name)
 from crane_env.envs.spec import FIELD_KWARGS, NOMINAL_MOVE, RANDOMIZED_KWARGS
 
+from .done import DONE_TOLERANCE
+
 __all__ = ["EVALUATION_SEED_BASE", "SUITES", "SUITE_DIGESTS", "Scenario", "Suite", "get_suite", "lower_bound",
            "trolley_time_bound"]
 
@@ -178,30 +180,69 @@ def get_suite(name: str) -> Suite:
 
 
 # ---- the lower bound ----------------------------------------------------------------------------------------------
-def trolley_time_bound(distance: float, max_acceleration: float, max_speed: float) -> float:
-    """Minimum time [s] of a rigid rest-to-rest move over ``distance`` [m] with |a| <= a_max and |v| <= v_max
-    (bang-coast-bang; triangular when the distance is short)."""
+def trolley_time_bound(distance: float, max_acceleration: float, max_speed: float, end_speed: float = 0.0) -> float:
+    """Minimum time [s] of a rigid move from rest over ``distance`` [m] with |a| <= a_max and |v| <= v_max that
+    ends at a speed of at most ``end_speed`` [m/s] (bang-coast-bang; triangular when the distance is short).
+    With ``end_speed`` = 0 it is the rest-to-rest time d / v_max + v_max / a_max (long) or 2 sqrt(d / a_max)."""
     d = abs(float(distance))
     a, v = float(max_acceleration), float(max_speed)
-    if d >= v * v / a:
-        return d / v + v / a
-    return 2.0 * math.sqrt(d / a)
+    vf = min(max(float(end_speed), 0.0), v)
+    if d <= 0.0:
+        return 0.0
+    if a * d <= vf * vf / 2.0:  # accelerating all the way does not reach end_speed: no braking needed
+        return math.sqrt(2.0 * d / a)
+    if d >= (2.0 * v * v - vf * vf) / (2.0 * a):  # reaches v_max: accelerate, cruise, brake down to end_speed
+        return v / a + (v - vf) / a + (d - (2.0 * v * v - vf * vf) / (2.0 * a)) / v
+    peak = math.sqrt(a * d + vf * vf / 2.0)  # triangular: up to the peak speed, down to end_speed
+    return peak / a + (peak - vf) / a
 
 
-def lower_bound(config, episode) -> float:
+def lower_bound(config, episode, tolerance: float | None = None) -> float:
     """A lower bound [s] on any controller's done time in this episode (``config``: the env's EnvConfig,
-    ``episode``: the reset's :class:`crane_env.envs.resets.Episode`): the rigid trolley's minimum time under
-    a_max and v_max plus the drive's dead time, and, when the rope must change length, the hoist's own minimum
-    time from ``hoist_start_time`` (the larger of the two).  Swing, lag and sensing only add to it."""
-    trolley = trolley_time_bound(episode.target - episode.start, config.max_acceleration, config.max_speed)
-    if abs(episode.target - episode.start) > 0.0:
-        trolley += episode.drive_delay
+    ``episode``: the reset's :class:`crane_env.envs.resets.Episode`; ``tolerance``: the done test's band and speed
+    threshold, :data:`agents.evaluation.done.DONE_TOLERANCE` by default).  The largest of:
+
+    * the trolley: the rigid trolley's minimum time under a_max and v_max to come within the band of the target
+      (the distance less the tolerance) at a speed within the tolerance, plus the drive's dead time;
+    * the hoist, when the rope must change length: ``hoist_start_time`` plus the same minimum time of the rope under
+      the hoist's own limits;
+    * every knock after which the payload cannot still be done: its time.  Done just before the knock and again at
+      its end (duration d) needs the payload's speed within the tolerance at both, a change of at most 2 tol; the
+      knock changes it by |J| / m_p, the rope by at most d g_t |sin theta| with |l sin theta| <= 2 tol + |J| d /
+      m_p (trolley and payload in the band, plus the payload's travel during the knock), l the shortest pendulum of
+      the episode and g_t = 1.1 g (the rope tension's share of its dynamics, a margin).  A knock with
+      |J| / m_p > 2 tol + d g_t (2 tol + |J| d / m_p) / l therefore cannot lie inside the final done run.
+
+    Swing, lag and sensing only add to it."""
+    tol = float(DONE_TOLERANCE if tolerance is None else tolerance)
+    distance = abs(episode.target - episode.start) - tol
+    trolley = 0.0
+    if distance > 0.0:
+        trolley = trolley_time_bound(distance, config.max_acceleration, config.max_speed, tol) + episode.drive_delay
     hoist = 0.0
     if episode.rope_target is not None and episode.rope_start is not None \
-            and abs(episode.rope_target - episode.rope_start) > 0.0:
-        hoist = config.hoist_start_time + trolley_time_bound(episode.rope_target - episode.rope_start,
-                                                             config.hoist_max_acceleration, config.hoist_max_speed)
-    return max(trolley, hoist)
+            and abs(episode.rope_target - episode.rope_start) > tol:
+        hoist = config.hoist_start_time + trolley_time_bound(abs(episode.rope_target - episode.rope_start) - tol,
+                                                             config.hoist_max_acceleration, config.hoist_max_speed,
+                                                             tol)
+    return max([trolley, hoist] + _bounding_knocks(config, episode, tol))
+
+
+def _bounding_knocks(config, episode, tol: float) -> list[float]:
+    """The times [s] of the knocks that the payload cannot be done across (see :func:`lower_bound`)."""
+    if not episode.knocks:
+        return []
+    ropes = [r for r in (episode.rope_start, episode.rope_target) if r is not None]
+    shortest = min(ropes + [episode.params.rope_length - episode.pendulum_length_offset]) \
+        + episode.pendulum_length_offset
+    d = config.knock_duration
+    g_t = 1.1 * episode.params.gravity
+    out = []
+    for t, impulse in episode.knocks:
+        dv = abs(impulse) / episode.params.payload_mass
+        if dv > 2.0 * tol + d * g_t * (2.0 * tol + dv * d) / shortest:
+            out.append(float(t))
+    return out
 
 
 def _main(argv=None) -> int:
