@@ -37,8 +37,14 @@ See docs/training.md.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+
+# One BLAS thread, set before numpy is imported (an explicit OPENBLAS_NUM_THREADS wins), as evaluate.py does: the
+# classical rivals' Riccati solves (RivalResidual's controller) run many times faster single-threaded on small
+# matrices, and torch's own threads are set by --threads.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from agents.learning.hyperparams import ALGOS, ConfigError, parse_key_values
 

@@ -307,17 +307,25 @@ def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run
     policy trained on LadleCrane-v0's observation is a 'not run' row naming the quantity the field env does not
     sense; the kept histories agree with the rows; --update-readme refuses a quick run."""
     import dataclasses
+    import importlib
     import json
+    from types import SimpleNamespace
 
-    import evaluate
     from agents.evaluation import suite_report as sr
+    from agents.evaluation.entries import learned_entries
 
     full = suites.get_suite("field")
     picked = tuple(dataclasses.replace(s, horizon=6.0) for s in full.scenarios if s.name in ("drive/0", "camera/0"))
     monkeypatch.setattr(suites, "get_suite", lambda name: suites.Suite("field", full.version, picked))
     out = tmp_path / "out"
-    assert evaluate.main(["--suite", "field", "--controllers", "zero,lqr", "--policies", "ppo", "--physics-dt",
-                          "0.02", "--out", str(out)]) == 0
+
+    def run(*, quick=False, update_readme=False, policies="ppo", controllers="zero,lqr"):
+        args = SimpleNamespace(suite="field", quick=quick, out=str(out), update_readme=update_readme,
+                               physics_dt=0.02, controllers=controllers, reference=None, batch=16, no_plots=False)
+        learned = learned_entries(policies, importlib.import_module("agents.learning.policy"))
+        return sr.suite_main(args, ["--suite", "field"], learned)
+
+    assert run() == 0
     text = capsys.readouterr().out
     assert "| - | ppo | not run: it observes midspan_deflection" in text
     assert "| lqr |" in text and "decision mean [ms]" in text
@@ -334,5 +342,4 @@ def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run
     h = histories[("lqr", "camera/0")]
     assert h["time"].size == h["command"].size == 61 and h["time"][-1] == pytest.approx(6.0)
     assert h["lower_bound"] == next(r.lower_bound for r in rows if r.scenario == "camera/0")
-    assert evaluate.main(["--suite", "field", "--quick", "--controllers", "zero", "--policies", "none",
-                          "--update-readme", "--out", str(out)]) == 2
+    assert run(quick=True, update_readme=True, policies="none", controllers="zero") == 2

@@ -299,7 +299,7 @@ def test_sigint_stops_at_the_next_step_and_saves(tmp_path):
 def test_short_training_runs_for_each_algorithm_and_vec_env(tmp_path, algo, vec):
     run_dir = tmp_path / f"{algo}_{vec}"
     params = dict(PPO_FAST if algo == "ppo" else SAC_FAST)
-    if vec == "batched":  # the batched env steps all cranes in one kernel call: no per-env wrappers (TargetMix)
+    if vec == "batched":  # the direct recipe (the shipped one, a residual: test_batched_vec_env_runs_the_shipped_...)
         params["env_wrapper"] = None
     cap = Capture()
     rc = run_training(algo=algo, timesteps=256, n_envs=2 if algo == "ppo" else 1, seed=5, vec=vec, run_dir=run_dir,
@@ -412,9 +412,22 @@ def test_shipped_hyperparameter_files_have_a_section_per_env_and_build_models():
                                             "Pendulum-v1")["policy"] == "MlpPolicy"  # the default section
 
 
-def test_batched_vec_env_refuses_per_env_wrappers(tmp_path):
-    with pytest.raises(ConfigError, match="TargetMix"):
-        plan_run(vec="batched", run_dir=tmp_path / "b", timesteps=64, **COMMON)
+def test_batched_vec_env_runs_the_shipped_recipe_through_batched_wrappers(tmp_path):
+    # TargetMix and FeedforwardResidual (per-env wrappers) run as VecTargetMix and VecFeedforwardResidual; a
+    # per-env wrapper without a batched equivalent is refused (tests/test_field_learning_batched.py).
+    run = tmp_path / "b"
+    cap = Capture()
+    rc = run_training(**ppo(run, seed=2, vec="batched", eval_freq=96, checkpoint_freq=0, env_kwargs=SHORT_EPISODES),
+                      extra_callbacks=[cap])
+    assert rc == 0
+    assert cap.model_ref.observation_space.shape == (17,)  # the residual's network inputs
+    policy = load_policy(run)
+    assert policy.residual is not None
+    action, _ = policy.predict(_raw_obs(2, 4))
+    assert action.shape == (8, 1) and np.all(np.abs(action) <= 1.0)
+    with pytest.raises(ConfigError, match="TimeAwareObservation"):
+        plan_run(vec="batched", run_dir=tmp_path / "c", timesteps=64,
+                 params={"env_wrapper": "gymnasium.wrappers.TimeAwareObservation"}, **COMMON)
 
 
 def test_bad_arguments_give_clear_errors(tmp_path):

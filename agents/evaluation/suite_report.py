@@ -73,7 +73,8 @@ FIELD_RIVALS: dict[str, Callable] = {"lqg": _lqg_factory, "zv_fast_lqg": _tracki
 
 def _policy_factory(policy) -> Callable:
     def factory(env):
-        return policy
+        bind = getattr(policy, "bind", None)  # a policy on a classical rival builds the rival for this env
+        return bind(env) if bind is not None else policy
 
     return factory
 

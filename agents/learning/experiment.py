@@ -45,7 +45,7 @@ from .hyperparams import (
 )
 from .policy_file import ObservationNormalizer, write_policy_file
 
-__all__ = ["INTERRUPTED", "OFF_POLICY", "EnvMaker", "RunPlan", "WrapperChain", "command_line", "export_model_file", "export_policy",
+__all__ = ["INTERRUPTED", "OFF_POLICY", "EnvMaker", "RunPlan", "WrapperChain", "batched_wrappers", "command_line", "export_model_file", "export_policy",
            "latest_checkpoint", "make_vec", "plan_run", "readable_checkpoint", "stop_on_signals", "train",
            "versions"]
 
@@ -84,13 +84,22 @@ class WrapperChain:
         return env
 
 
-def _refuse_batched_wrappers(specs) -> None:
-    if specs:
+def batched_wrappers(env_wrappers, vec_env_wrappers=()) -> tuple[list[tuple[str, dict]], bool]:
+    """The VecEnv wrapper chain that ``--vec batched`` applies for a recipe: each per-env ``env_wrapper`` entry
+    replaced by its batched equivalent (:data:`agents.learning.vec_wrappers.BATCHED_EQUIVALENTS`, same arguments),
+    then the ``vec_env_wrapper`` entries; and whether a wrapper of it sets per-episode reset options (the batched
+    env then resets finished envs itself).  A per-env wrapper without an equivalent raises ConfigError."""
+    from .vec_wrappers import BATCHED_EQUIVALENTS
+
+    unknown = [path for path, _ in env_wrappers if path not in BATCHED_EQUIVALENTS]
+    if unknown:
         raise ConfigError(
-            "--vec batched steps all cranes in one kernel call; it cannot apply per-env wrappers (env_wrapper: "
-            f"{[w for w, _ in specs]}); use --vec dummy or subproc, or drop them with -p env_wrapper=null (without "
-            "agents.learning.residual_policy.FeedforwardResidual the policy commands the acceleration directly: a "
-            "different recipe)")
+            "--vec batched steps all cranes in one kernel call; it applies per-env wrappers only through their "
+            f"batched equivalents ({sorted(BATCHED_EQUIVALENTS)}), and there is none for {unknown}; use --vec dummy "
+            "or subproc, or name a VecEnv wrapper under vec_env_wrapper instead")
+    chain = [(BATCHED_EQUIVALENTS[path], kwargs) for path, kwargs in env_wrappers] + list(vec_env_wrappers)
+    resets = any(getattr(import_object(path), "needs_reset_options", False) for path, _ in chain)
+    return chain, resets
 
 
 @contextlib.contextmanager
@@ -111,17 +120,19 @@ def make_vec(env_id: str, env_kwargs: dict, n_envs: int, seed: int, vec: str, en
              vec_env_wrappers=()) -> Any:
     """A Monitor-wrapped SB3 VecEnv of ``n_envs`` copies (seeded seed, seed+1, ...) -- DummyVecEnv, SubprocVecEnv
     or the batched numba env (``vec``) -- with the per-env ``env_wrapper`` and then the ``vec_env_wrapper`` chains
-    ((class path, kwargs) lists) applied."""
+    ((class path, kwargs) lists) applied; batched, the per-env wrappers are replaced by their batched equivalents
+    (:func:`batched_wrappers`)."""
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     if vec == "batched":
-        _refuse_batched_wrappers(env_wrappers)
         from .sb3_vec_env import make_batched_vec_env
 
+        vec_env_wrappers, resets = batched_wrappers(env_wrappers, vec_env_wrappers)
         # full_info: the physics logger and reward terms read the single env's complete info dicts;
         # the adapter already reports Monitor-style episode statistics.
-        venv = make_batched_vec_env(n_envs, seed=seed, env_id=env_id, env_kwargs=env_kwargs, full_info=True)
+        venv = make_batched_vec_env(n_envs, seed=seed, env_id=env_id, env_kwargs=env_kwargs, full_info=True,
+                                    adapter_resets=resets)
     else:
         wrapper = WrapperChain(env_wrappers) if env_wrappers else None
         with _sigint_ignored() if vec == "subproc" else contextlib.nullcontext():
@@ -325,7 +336,7 @@ def plan_run(*, algo: str | None = None, env: str | None = None, env_kwargs: dic
     if plan.vec not in ("dummy", "subproc", "batched"):
         raise ConfigError(f"--vec = {plan.vec!r} must be one of ['dummy', 'subproc', 'batched']")
     if plan.vec == "batched":
-        _refuse_batched_wrappers(plan.env_wrappers)
+        batched_wrappers(plan.env_wrappers, plan.vec_env_wrappers)
     plan.vec_env_wrappers  # noqa: B018 - parses the entries (a ConfigError names a bad one)
     check_model_kwargs(plan.algo, model_kwargs(plan.algo, plan.hyperparams))
     normalize_kwargs(plan.hyperparams)
@@ -380,8 +391,9 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
                     plan.env_wrappers, plan.vec_env_wrappers)
     eval_venv = None
     if plan.eval_freq > 0:
-        eval_venv = make_vec(plan.env_id, plan.env_kwargs, 1, plan.seed + 10_000, "dummy", plan.env_wrappers,
-                             plan.vec_env_wrappers)
+        # (batched training evaluates on the batched env too: its VecEnv wrappers may need it)
+        eval_venv = make_vec(plan.env_id, plan.env_kwargs, 1, plan.seed + 10_000,
+                             "batched" if plan.vec == "batched" else "dummy", plan.env_wrappers, plan.vec_env_wrappers)
         if nkw is not None:
             eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False,
                                      **{k: v for k, v in nkw.items() if k not in ("training", "norm_reward")})

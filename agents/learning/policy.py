@@ -254,6 +254,12 @@ class LearnedPolicy:
         self.residual_kwargs = _residual_kwargs(self.metadata)
         self.feature_kwargs = (None if self.residual_kwargs is not None
                                else _feature_kwargs(self.metadata, model.observation_space.shape))
+        #: The RivalResidual arguments of a model trained on a classical rival (None: not one).
+        self.rival_kwargs = _wrapper_kwargs(self.metadata, "vec_env_wrapper", "RivalResidual")
+        #: The composition with the rival (:class:`agents.learning.rival_residual.RivalResidualPredictor`).
+        self.rival = None
+        if self.rival_kwargs is not None:
+            self.bind(None)
         self.residual = None
         if self.residual_kwargs is not None:
             limits = {k: self.env_kwargs[k] for k in ("max_acceleration", "max_speed", "control_dt")
@@ -265,6 +271,28 @@ class LearnedPolicy:
 
     def __repr__(self) -> str:
         return f"LearnedPolicy(algo={self.algo!r}, path='{self.path}', normalised={self.normalizer is not None})"
+
+    def _network(self, inputs, deterministic: bool = True):
+        """The model's action for network inputs (the frozen statistics applied first)."""
+        return self.model.predict(self.normalize_obs(inputs), deterministic=deterministic)[0]
+
+    def bind(self, env) -> LearnedPolicy:
+        """For a policy trained on a classical rival (RivalResidual): build the rival for ``env`` (a crane env or
+        a LadleCraneVectorEnv with the configuration to be evaluated; None: the training env, ``env_id`` with
+        ``env_kwargs``), and forget any kept state.  Returns self (so ``factory = lambda env: policy.bind(env)``
+        is a benchmark factory).  Other policies: nothing to do."""
+        if self.rival_kwargs is None:
+            return self
+        from .rival_residual import RivalResidualPredictor
+
+        if env is None:
+            import gymnasium as gym
+
+            import crane_env  # noqa: F401  (registers the env ids)
+
+            env = gym.make(self.env_id, **self.env_kwargs).unwrapped
+        self.rival = RivalResidualPredictor.for_wrapper(self._network, env, self.rival_kwargs)
+        return self
 
     def normalize_obs(self, obs) -> np.ndarray:
         """Raw observation(s) -> what the network was trained on: :func:`fine_features` if it was trained with
@@ -286,7 +314,10 @@ class LearnedPolicy:
         A residual policy keeps its feed-forward plan: in ``state`` when the caller passes ``state`` or
         ``episode_start`` (SB3's way: pass back the state returned, ``episode_start`` or ``state=None`` at an
         episode's start), else itself, starting new plans where the observations show new episodes (module
-        docstring); either way the returned state is the plan, (n, 3)."""
+        docstring); either way the returned state is the plan, (n, 3).  A policy on a classical rival
+        (:meth:`bind`) keeps the rival's state the same two ways."""
+        if self.rival is not None:
+            return self.rival.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
         if self.residual is None:
             return self.model.predict(self.normalize_obs(obs), state=state, episode_start=episode_start,
                                       deterministic=deterministic)
@@ -301,6 +332,8 @@ class LearnedPolicy:
 
     def reset(self) -> None:
         """Start new episodes: forget the plan kept for ``predict(obs)`` calls without ``state``."""
+        if self.rival is not None:
+            self.rival.reset()
         if self.residual is not None:
             self.residual.feedforward.reset()
 
@@ -323,8 +356,10 @@ def _wrapper_kwargs(metadata: dict, key: str, suffix: str) -> dict | None:
 
 
 def _residual_kwargs(metadata: dict) -> dict | None:
-    """The FeedforwardResidual arguments a model was trained with (None: it commands the crane directly)."""
-    return _wrapper_kwargs(metadata, "env_wrapper", "FeedforwardResidual")
+    """The FeedforwardResidual arguments a model was trained with (None: it commands the crane directly); also
+    a VecFeedforwardResidual named directly under vec_env_wrapper."""
+    found = _wrapper_kwargs(metadata, "env_wrapper", "FeedforwardResidual")
+    return found if found is not None else _wrapper_kwargs(metadata, "vec_env_wrapper", "VecFeedforwardResidual")
 
 
 def _feature_kwargs(metadata: dict, obs_shape) -> dict | None:

@@ -18,6 +18,12 @@ compares them) -- but steps all cranes in one kernel call.
   about as much as the physics): every info has ``TimeLimit.truncated``; finished envs add ``terminal_observation``,
   ``episode``, ``is_success``.  ``full_info=True`` gives every env the single env's complete info (the final info
   for finished envs, as DummyVecEnv), and fills ``reset_infos`` on autoresets.
+* Resets by the adapter (``autoreset_mode=AutoresetMode.DISABLED`` in the wrapped vector env, ``make_batched_vec_env(...,
+  adapter_resets=True)``): the adapter resets finished envs itself, in the same step, with per-env reset options
+  that VecEnv wrappers ask for through :meth:`BatchedCraneVecEnv.add_reset_options` (``VecTargetMix`` of
+  :mod:`agents.learning.vec_wrappers`: a share of the episodes to the rail end); otherwise exactly what the
+  ``SAME_STEP`` mode gives (the random draws of an episode do not depend on its options:
+  :func:`crane_env.envs.resets.draw_episode`).
 * ``get_attr``: per-env values of ``episode_params``, ``episode_target``; anything else is read from the shared
   configuration (``LadleCraneEnv`` arguments such as ``max_speed``, ``render_mode``).  ``env_method`` supports
   ``physical_state``, ``render`` and ``get_wrapper_attr``; ``set_attr`` is refused (the sub-envs share one
@@ -27,7 +33,7 @@ compares them) -- but steps all cranes in one kernel call.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -37,21 +43,31 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 
 from crane_env.envs.vector_env import LadleCraneVectorEnv
 
-__all__ = ["BatchedCraneVecEnv", "make_batched_vec_env"]
+__all__ = ["BatchedCraneVecEnv", "ResetOptions", "make_batched_vec_env"]
 
 _PER_ENV_ATTRS = ("episode_params", "episode_target")
 
 
+#: A reset-options provider: ``fn(rows, seeds, options)`` with the int array of the rows being reset, their seeds
+#: (a list, None entries when not seeded) and their option dicts (a list, one per row, to update in place).
+ResetOptions = Callable[[np.ndarray, list, list], None]
+
+
 class BatchedCraneVecEnv(VecEnv):
-    """SB3 ``VecEnv`` over one :class:`LadleCraneVectorEnv` (which must use ``AutoresetMode.SAME_STEP``)."""
+    """SB3 ``VecEnv`` over one :class:`LadleCraneVectorEnv` (which must use ``AutoresetMode.SAME_STEP``, or
+    ``DISABLED``: then the adapter resets finished envs itself, with the options of :meth:`add_reset_options`)."""
 
     def __init__(self, venv: LadleCraneVectorEnv, *, episode_stats: bool = True, full_info: bool = False):
         if not isinstance(venv, LadleCraneVectorEnv):
             raise TypeError(f"BatchedCraneVecEnv needs a LadleCraneVectorEnv, got {type(venv).__name__}")
-        if venv.autoreset_mode != AutoresetMode.SAME_STEP:
+        if venv.autoreset_mode not in (AutoresetMode.SAME_STEP, AutoresetMode.DISABLED):
             raise ValueError("BatchedCraneVecEnv needs a LadleCraneVectorEnv with autoreset_mode=SAME_STEP (SB3 "
-                             f"resets finished envs in the same step), got {venv.autoreset_mode}")
+                             "resets finished envs in the same step) or DISABLED (the adapter resets them), got "
+                             f"{venv.autoreset_mode}")
         self.venv = venv
+        #: True: the adapter resets finished envs (the vector env's autoreset is DISABLED).
+        self.adapter_resets = venv.autoreset_mode == AutoresetMode.DISABLED
+        self._option_providers: list[ResetOptions] = []
         self.episode_stats = bool(episode_stats)
         self.full_info = bool(full_info)
         self._actions: np.ndarray | None = None
@@ -61,6 +77,23 @@ class BatchedCraneVecEnv(VecEnv):
         self._episode_returns = np.zeros(n)
         self._episode_lengths = np.zeros(n, dtype=np.int64)
         self.t_start = time.time()
+
+    # ---- reset options -------------------------------------------------------------------------------------
+    def add_reset_options(self, provider: ResetOptions) -> None:
+        """Ask ``provider(rows, seeds, options)`` for the options of every reset (the first one and each
+        autoreset; see :data:`ResetOptions`); providers run in the order added.  Needs adapter resets
+        (``make_batched_vec_env(..., adapter_resets=True)``)."""
+        if not self.adapter_resets:
+            raise ValueError("BatchedCraneVecEnv.add_reset_options: per-episode reset options need the adapter to "
+                             "reset finished envs (make_batched_vec_env(..., adapter_resets=True), i.e. a "
+                             "LadleCraneVectorEnv with autoreset_mode=DISABLED)")
+        self._option_providers.append(provider)
+
+    def _options_for(self, rows: np.ndarray, seeds: list, options: list) -> list:
+        options = [dict(o or {}) for o in options]
+        for provider in self._option_providers:
+            provider(rows, list(seeds), options)
+        return options
 
     # ---- core API ------------------------------------------------------------------------------------------
     def reset(self) -> VecEnvObs:
@@ -72,6 +105,8 @@ class BatchedCraneVecEnv(VecEnv):
         else:
             seed = list(seeds)
         opts = self._options
+        if self._option_providers:
+            opts = self._options_for(np.arange(self.num_envs), seeds, opts)
         options = None if not any(opts) else list(opts)
         obs, infos = self.venv.reset(seed=seed, options=options)
         self.reset_infos = _info_list(infos, self.num_envs)
@@ -91,6 +126,8 @@ class BatchedCraneVecEnv(VecEnv):
         self._actions = None
         dones = terminated | truncated
         time_limit = truncated & ~terminated
+        if self.adapter_resets:
+            return self._finish_step(obs, rewards, dones, time_limit, infos)
         if self.full_info:
             tl = {"TimeLimit.truncated": time_limit.tolist()}
             info_list = _info_list(infos, self.num_envs, tl)
@@ -120,6 +157,48 @@ class BatchedCraneVecEnv(VecEnv):
                     info["is_success"] = bool(success[i])
                 self._episode_returns[i] = 0.0
                 self._episode_lengths[i] = 0
+        return obs, rewards.astype(np.float32), dones, info_list
+
+    def _finish_step(self, obs, rewards, dones, time_limit, infos) -> VecEnvStepReturn:
+        """A step with adapter resets: the step's infos are the final ones of the finished envs, which are reset
+        here (grouped by their reset options), as the SAME_STEP mode would."""
+        n = self.num_envs
+        if self.full_info:
+            info_list = _info_list(infos, n, {"TimeLimit.truncated": time_limit.tolist()})
+        else:
+            info_list = [{"TimeLimit.truncated": False} for _ in range(n)]
+            for i in np.flatnonzero(time_limit):
+                info_list[i]["TimeLimit.truncated"] = True
+        self._episode_returns += rewards
+        self._episode_lengths += 1
+        if dones.any():
+            rows = np.flatnonzero(dones)
+            final_obs = obs[rows].copy()
+            success = np.asarray(infos["is_success"])
+            now = time.time()
+            for j, i in enumerate(rows):
+                info = info_list[i]
+                info["terminal_observation"] = final_obs[j]
+                if self.episode_stats:
+                    info["episode"] = {"r": round(float(self._episode_returns[i]), 6),
+                                       "l": int(self._episode_lengths[i]), "t": round(now - self.t_start, 6)}
+                    info["is_success"] = bool(success[i])
+                self._episode_returns[i] = 0.0
+                self._episode_lengths[i] = 0
+            options = self._options_for(rows, [None] * rows.size, [{} for _ in rows])
+            groups: dict[str, list[int]] = {}
+            for i, opts in zip(rows, options):
+                groups.setdefault(repr(sorted(opts.items())), []).append(int(i))
+            for members in groups.values():
+                mask = np.zeros(n, dtype=np.bool_)
+                mask[members] = True
+                opts = options[list(rows).index(members[0])]
+                reset_obs, reset_infos = self.venv.reset(options={**opts, "reset_mask": mask})
+                obs[mask] = reset_obs[mask]
+                if self.full_info:
+                    reset_list = _info_list(reset_infos, n)
+                    for i in members:
+                        self.reset_infos[i] = reset_list[i]
         return obs, rewards.astype(np.float32), dones, info_list
 
     def close(self) -> None:
@@ -206,7 +285,8 @@ def _info_list(infos: dict[str, Any], n: int, extra: dict[str, list] | None = No
 
 
 def make_batched_vec_env(n_envs: int, seed: int | None = None, env_id: str = "LadleCrane-v0",
-                         env_kwargs: dict | None = None, *, full_info: bool = False) -> BatchedCraneVecEnv:
+                         env_kwargs: dict | None = None, *, full_info: bool = False,
+                         adapter_resets: bool = False) -> BatchedCraneVecEnv:
     """An SB3 VecEnv of ``n_envs`` cranes stepped together (``train.py --vec batched``).
 
     ``env_id`` must be registered with ``vector_entry_point="crane_env.envs.vector_env:LadleCraneVectorEnv"``
@@ -214,11 +294,14 @@ def make_batched_vec_env(n_envs: int, seed: int | None = None, env_id: str = "La
     env's own ``parallel_threshold`` / ``adaptive_kernel`` / ``max_episode_steps``).  With ``seed``, sub-env i is
     reset with ``seed + i`` at the first reset (as SB3's ``make_vec_env``) and the action space is seeded.
     ``full_info=True`` gives each env the single env's complete info dict every step (slower; see the module
-    docstring)."""
+    docstring).  ``adapter_resets=True``: the adapter resets finished envs itself (the vector env's autoreset
+    DISABLED), so that VecEnv wrappers can set per-episode reset options (:meth:`BatchedCraneVecEnv.add_reset_options`);
+    the same episodes otherwise."""
     import crane_env  # noqa: F401  (registers the ids)
 
+    mode = AutoresetMode.DISABLED if adapter_resets else AutoresetMode.SAME_STEP
     venv = gym.make_vec(env_id, num_envs=int(n_envs), vectorization_mode="vector_entry_point",
-                        autoreset_mode=AutoresetMode.SAME_STEP, **dict(env_kwargs or {}))
+                        autoreset_mode=mode, **dict(env_kwargs or {}))
     env = BatchedCraneVecEnv(venv, full_info=full_info)
     if seed is not None:
         env.seed(seed)

@@ -1,7 +1,13 @@
 """VecEnv wrappers of the training recipes (``vec_env_wrapper`` in ``agents/hyperparams/*.yml``, rl-zoo3 too):
 
 * :class:`FineFeatures`: appends :func:`agents.learning.features.fine_features` to the observation;
-* :class:`SettleReward`: a training-time reward term pricing distance and swing and paying for being settled.
+* :class:`SettleReward`: a training-time reward term pricing distance and swing and paying for being settled;
+* :class:`VecTargetMix`, :class:`VecFeedforwardResidual`: the batched forms of the per-env wrappers
+  :class:`agents.learning.wrappers.TargetMix` and :class:`agents.learning.residual_policy.FeedforwardResidual`
+  (same observations, rewards and actions for the same seeds: ``tests/test_field_learning_batched.py``), which
+  ``train.py --vec batched`` puts in their place (:data:`BATCHED_EQUIVALENTS`).
+
+:class:`agents.learning.rival_residual.RivalResidual` (residual learning on a classical rival) is another one.
 """
 
 from __future__ import annotations
@@ -16,8 +22,136 @@ from crane_env.envs.spec import OBS_SIZE, is_settled
 from crane_env.physics.checks import number, positive
 
 from .features import N_FINE_FEATURES, fine_feature_scales, fine_features
+from .residual_policy import N_INPUTS, _check_scale, compose, make_feedforward, residual_inputs
 
-__all__ = ["FineFeatures", "SettleReward"]
+__all__ = ["BATCHED_EQUIVALENTS", "FineFeatures", "SettleReward", "VecFeedforwardResidual", "VecTargetMix",
+           "batched_base"]
+
+#: The batched VecEnv wrapper that ``train.py --vec batched`` uses in place of a per-env ``env_wrapper`` entry
+#: (class paths; the entry's arguments are passed on unchanged).
+BATCHED_EQUIVALENTS = {
+    "agents.learning.wrappers.TargetMix": "agents.learning.vec_wrappers.VecTargetMix",
+    "agents.learning.residual_policy.FeedforwardResidual": "agents.learning.vec_wrappers.VecFeedforwardResidual",
+}
+
+
+def batched_base(venv, owner: str):
+    """The :class:`~agents.learning.sb3_vec_env.BatchedCraneVecEnv` under ``venv`` (ValueError naming ``owner``
+    when there is none)."""
+    from .sb3_vec_env import BatchedCraneVecEnv
+
+    base = venv.unwrapped
+    if not isinstance(base, BatchedCraneVecEnv):
+        raise ValueError(f"{owner} needs the batched crane VecEnv underneath (train.py --vec batched, "
+                         f"agents.learning.sb3_vec_env.make_batched_vec_env), got {type(base).__name__}")
+    return base
+
+
+class VecTargetMix(VecEnvWrapper):
+    """Batched :class:`agents.learning.wrappers.TargetMix`: with probability ``p_rail_end`` an episode's target is
+    the far rail end.  Each env has its own random stream, seeded as TargetMix seeds it (``[seed + i, 0x7A16]`` at
+    the first seeded reset), so the same seeds give the same episodes as Monitor + TargetMix per env.  Needs
+    the batched crane VecEnv with adapter resets (``make_batched_vec_env(..., adapter_resets=True)``; train.py
+    builds it so): it sets the target through the reset options of every episode, autoresets included."""
+
+    #: train.py builds the batched env with adapter resets for a recipe holding this wrapper.
+    needs_reset_options = True
+
+    def __init__(self, venv, p_rail_end: float = 0.25):
+        super().__init__(venv)
+        self.p_rail_end = number("TargetMix", "p_rail_end", p_rail_end, low=0.0, high=1.0)
+        base = batched_base(venv, "VecTargetMix")
+        self.rail_end = float(base.venv.rail_limits[1])
+        self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        base.add_reset_options(self._episode_options)
+
+    def _episode_options(self, rows, seeds, options) -> None:
+        for i, seed, opts in zip(rows, seeds, options):
+            if seed is not None:
+                self._rngs[i] = np.random.default_rng([int(seed), 0x7A16])
+            if self._rngs[i].random() < self.p_rail_end:
+                opts.setdefault("target", self.rail_end)
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+class VecFeedforwardResidual(VecEnvWrapper):
+    """Batched :class:`agents.learning.residual_policy.FeedforwardResidual` (same arguments, observations,
+    rewards, infos and composed actions): the agent's action is a correction u_rl to a feed-forward plan, one
+    plan per env, started again when its env resets (``info["terminal_observation"]`` carries the features of
+    the episode's last observation on the old plan, as the per-env wrapper under DummyVecEnv gives them).
+    Works over any VecEnv of LadleCrane's 9 raw observations."""
+
+    def __init__(self, venv, feedforward: str = "zv_fast", residual_scale: float = 0.5,
+                 residual_penalty: float = 0.0):
+        if venv.observation_space.shape != (OBS_SIZE,):
+            raise ValueError(f"VecFeedforwardResidual needs LadleCrane's {OBS_SIZE} raw observations, got shape "
+                             f"{venv.observation_space.shape}")
+        super().__init__(venv, observation_space=spaces.Box(-100.0, 100.0, shape=(N_INPUTS,), dtype=np.float32),
+                         action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        self.residual_penalty = number("FeedforwardResidual", "residual_penalty", residual_penalty, low=0.0)
+        self.residual_scale = _check_scale(residual_scale)
+        self.feedforward_name = str(feedforward)
+        limits = {k: float(venv.get_attr(k, [0])[0]) for k in ("max_acceleration", "max_speed", "control_dt")}
+        self.control_dt = limits["control_dt"]
+        self.feedforward = make_feedforward(self.feedforward_name, **limits)
+        n = self.num_envs
+        self._state = None
+        self._u_ff = np.zeros(n)
+        self._u_rl = np.zeros(n)
+        self._penalty_sum = np.zeros(n)
+
+    def reset(self):
+        obs = self.venv.reset()
+        n = self.num_envs
+        self._penalty_sum[:] = 0.0
+        self._u_ff, feats, self._state = residual_inputs(self.feedforward, obs, None, np.ones(n, dtype=bool))
+        return feats
+
+    def step_async(self, actions) -> None:
+        u_rl = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
+        if not np.isfinite(u_rl).all():
+            raise ValueError(f"VecFeedforwardResidual: the actions must be finite, got {u_rl.tolist()!r}")
+        self._u_rl = u_rl
+        a = compose(self._u_ff, u_rl, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
+        self.venv.step_async(a)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        n = self.num_envs
+        rewards = np.asarray(rewards, dtype=np.float64).copy()
+        done_rows = np.flatnonzero(dones)
+        last = np.array(obs, dtype=np.float64)
+        for i in done_rows:
+            last[i] = infos[i]["terminal_observation"]
+        # every env goes on with its plan (for the finished ones: on their last observation) ...
+        u_ff, feats, state = residual_inputs(self.feedforward, last, self._state, np.zeros(n, dtype=bool))
+        for i in range(n):
+            info = infos[i]
+            info["feedforward_action"] = float(self._u_ff[i])
+            info["residual_action"] = float(self._u_rl[i])
+            if self.residual_penalty > 0.0:
+                clipped = min(1.0, max(-1.0, float(self._u_rl[i])))
+                term = -self.residual_penalty * clipped * clipped * self.control_dt
+                info["reward_residual"] = term
+                rewards[i] += term
+                self._penalty_sum[i] += term
+                if dones[i] and "episode" in info:
+                    info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._penalty_sum[i])
+        if done_rows.size:
+            # ... and the finished ones start a new plan on their reset observation
+            for i in done_rows:
+                infos[i]["terminal_observation"] = feats[i].copy()
+            u0, f0, s0 = residual_inputs(self.feedforward, np.asarray(obs)[done_rows], None,
+                                         np.ones(done_rows.size, dtype=bool))
+            u_ff[done_rows], feats[done_rows], state[done_rows] = u0, f0, s0
+            self._penalty_sum[done_rows] = 0.0
+        self._u_ff, self._state = u_ff, state
+        return feats, rewards.astype(np.float32), dones, infos
 
 
 class FineFeatures(VecEnvWrapper):

@@ -1,0 +1,374 @@
+"""Residual learning on a classical rival: the policy adds a correction to a closed-loop controller's command.
+
+Under field conditions (``LadleCraneField-v0``) the best classical designs estimate what the sensors do not give
+(the drive's dead time and lag, the pendulum length, the swing behind the camera's latency) and re-plan from the
+estimate.  A policy that starts from such a rival only has to learn what the rival gets wrong.  At every control
+step, for every env of a batch,
+
+    u_rival = rival.predict(obs, state, episode_start)        (its command, a fraction of a_max)
+    a       = clip(u_rival + residual_scale * clip(u_rl, -1, 1), -1, 1)
+
+with u_rl the network's output; the rival's estimator is then told the command actually sent (``a``, not its
+own), so that its drive model stays true under the correction.  The rival is built from the env: by default
+:class:`agents.control.field_controllers.TrackingLQGController` (``zv_fast_lqg`` in the benchmark); any factory
+``"package.module:name"`` called as ``name(env=<the crane env>, **controller_kwargs)`` that returns a
+:class:`agents.control.controllers.Controller` with a per-env state works.
+
+The network sees (:data:`FEATURES`, each group optional, in this order):
+
+| group | entries | what |
+|---|---|---|
+| (always) | the env's observation | as the env gives it (already scaled to order one) |
+| ``rival`` | 1 | u_rival, the command the correction is added to |
+| ``estimate`` | 8 | the rival's estimator (:meth:`agents.control.estimation.FieldEstimator.estimates`): distance to the target from the estimated trolley position / 10 m, estimated speed / v_max, drive output / a_max, swing angle and rate (predicted past the camera's latency) / 0.1 rad, 0.1 rad/s, pendulum length (rope + identified offset) / 10 m, identified dead time / 0.2 s and lag / 0.5 s |
+| ``fine`` | 4 | tanh of the estimated distance / 0.25 m, speed / (0.1 v_max), payload offset l theta / 0.02 m and its rate / 0.02 m/s (the last centimetres, as :func:`agents.learning.features.fine_features`) |
+| ``history`` | 2 | the two previous commands sent (fractions of a_max): what is still in the drive's dead time (at most 0.2 s) |
+| ``time`` | 1 | time since the episode start / the episode time limit |
+
+``estimate`` and ``fine`` need a rival with a FieldEstimator (``rival.estimator``, whose state is the first
+``estimator.state_size`` columns of the rival's state, as in the LQG controllers).
+
+* :class:`RivalInputs`: one step of the composition for a batch (the rival's command and the network's inputs,
+  then the command sent), shared by training and evaluation;
+* :class:`RivalResidual`: the training-time SB3 ``VecEnvWrapper`` (``vec_env_wrapper`` of a recipe; works over the
+  batched env of ``train.py --vec batched``, and over DummyVecEnv);
+* :class:`RivalResidualPredictor`: the evaluation-time composition around a network, with SB3's ``predict`` on
+  raw observations (``load_policy`` builds one for a model trained under RivalResidual).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnvWrapper
+
+from crane_env.physics.checks import number
+
+from ..control.episodes import EpisodeStarts
+from .residual_policy import compose
+
+__all__ = ["DEFAULT_RIVAL", "ESTIMATE_SCALES", "FEATURES", "FEATURE_SIZES", "RivalInputs", "RivalResidual",
+           "RivalResidualPredictor", "crane_env_of", "make_rival"]
+
+#: The default rival: the benchmark's ``zv_fast_lqg``.
+DEFAULT_RIVAL = "agents.control.field_controllers:TrackingLQGController"
+#: Feature groups of the network's input after the observation, in order (module docstring).
+FEATURES = ("rival", "estimate", "fine", "history", "time")
+FEATURE_SIZES = {"rival": 1, "estimate": 8, "fine": 4, "history": 2, "time": 1}
+#: Scales of the ``estimate`` group [SI]: distance, pendulum length [m], swing angle [rad], rate [rad/s],
+#: dead time and lag [s] (speed and drive output are scaled by v_max and a_max).
+ESTIMATE_SCALES = {"distance": 10.0, "swing_angle": 0.1, "swing_rate": 0.1, "pendulum_length": 10.0,
+                   "drive_delay": 0.2, "drive_time_constant": 0.5}
+#: Scales of the ``fine`` group [m, fraction of v_max, m, m/s].
+FINE_SCALES = {"distance": 0.25, "speed": 0.1, "offset": 0.02, "offset_rate": 0.02}
+_HISTORY = FEATURE_SIZES["history"]
+_EXTRA = 1 + _HISTORY  # per-env state after the rival's: [steps since the episode start, last commands ...]
+
+
+class _ConfigHolder:
+    """Stands for an env whose configuration is all a controller reads (``env.config``)."""
+
+    def __init__(self, config):
+        self.config = config
+        self.unwrapped = self
+
+
+def crane_env_of(venv):
+    """The crane env under an SB3 VecEnv, as a controller's ``env=`` takes it: the LadleCraneVectorEnv of the
+    batched env, the first LadleCraneEnv of a DummyVecEnv, else an object holding the sub-envs' ``config``."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from .sb3_vec_env import BatchedCraneVecEnv
+
+    base = venv.unwrapped
+    if isinstance(base, BatchedCraneVecEnv):
+        return base.venv
+    if isinstance(base, DummyVecEnv):
+        return base.envs[0].unwrapped
+    return _ConfigHolder(venv.get_attr("config", [0])[0])
+
+
+def make_rival(env, controller: str | Callable = DEFAULT_RIVAL, controller_kwargs: dict | None = None):
+    """The rival for ``env`` (a crane env with a ``config``): ``controller`` is ``"package.module:name"`` or a
+    callable, called as ``controller(env=env, **controller_kwargs)``."""
+    if isinstance(controller, str):
+        module_name, sep, attr = controller.partition(":")
+        if not sep or not module_name or not attr:
+            raise ValueError(f"RivalResidual.controller must be 'package.module:name', got {controller!r}")
+        try:
+            controller = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ValueError(f"RivalResidual.controller {controller!r}: {exc}") from exc
+    rival = controller(env=env, **dict(controller_kwargs or {}))
+    if not hasattr(rival, "predict") or not hasattr(rival, "state_size"):
+        raise ValueError(f"RivalResidual: the controller {rival!r} has no predict() and state_size (an "
+                         "agents.control.controllers.Controller)")
+    return rival
+
+
+class RivalInputs:
+    """One step of the composition for a batch: the rival's command, the network's inputs, the command sent.
+
+    Per-env state: a float64 array (n, :attr:`state_size`), the rival's state then [steps since the episode
+    start, the last commands sent]; rows whose episode starts are zeroed, so nothing of an old episode leaks.
+
+        u_rival, inputs, state = ri.inputs(obs, state, starts)    # before the network
+        state = ri.commit(state, action)                          # the float32 action sent to the crane
+
+    Args:
+        env: the crane env the rival reads its configuration from (a LadleCraneEnv, LadleCraneVectorEnv, or an
+            object with ``config``).
+        controller, controller_kwargs: the rival (:func:`make_rival`).
+        features: the feature groups (:data:`FEATURES`; any subset, kept in that order).
+    """
+
+    def __init__(self, env, controller: str | Callable = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
+                 features=FEATURES):
+        unknown = [f for f in features if f not in FEATURES]
+        if unknown:
+            raise ValueError(f"RivalResidual.features: unknown {unknown}; allowed: {list(FEATURES)}")
+        self.features = tuple(f for f in FEATURES if f in features)
+        self.controller_spec = controller if isinstance(controller, str) else getattr(controller, "__name__", "?")
+        self.rival = make_rival(env, controller, controller_kwargs)
+        self.config = getattr(env, "unwrapped", env).config
+        self.estimator = getattr(self.rival, "estimator", None)
+        if self.estimator is None and {"estimate", "fine"} & set(self.features):
+            raise ValueError(f"RivalResidual.features 'estimate' and 'fine' need a rival with a FieldEstimator "
+                             f"(.estimator); {self.rival!r} has none")
+        self.rival_size = int(self.rival.state_size)
+        if self.estimator is not None and self.estimator.state_size > self.rival_size:
+            raise ValueError(f"RivalResidual: the rival's state ({self.rival_size} wide) must begin with its "
+                             f"estimator's ({self.estimator.state_size} wide)")
+        if self.rival_size == 0:
+            raise ValueError(f"RivalResidual: the rival {self.rival!r} keeps no per-env state (state_size 0); "
+                             "use a controller with one")
+        self.state_size = self.rival_size + _EXTRA
+        self.n_obs = len(self.config.observed)
+        self.n_inputs = self.n_obs + sum(FEATURE_SIZES[f] for f in self.features)
+        self.max_acceleration = float(self.rival.max_acceleration)
+        self.max_speed = float(self.rival.max_speed)
+        self.control_dt = float(self.rival.control_dt)
+        self.time_scale = float(self.config.episode_time_limit)
+
+    def new_state(self, n: int) -> np.ndarray:
+        return np.zeros((n, self.state_size))
+
+    def inputs(self, obs, state, starts):
+        """(u_rival (n,) float64, network inputs (n, n_inputs) float32, new state) for raw observations ``obs``
+        (n, k), the per-env ``state`` (n, state_size) and the episode starts ``starts`` (bool (n,))."""
+        o = np.asarray(obs, dtype=np.float64).reshape(-1, self.n_obs)
+        n = o.shape[0]
+        state = np.array(state, dtype=np.float64).reshape(n, self.state_size)
+        starts = np.broadcast_to(np.asarray(starts, dtype=bool), (n,))
+        state[starts] = 0.0
+        action, rival_state = self.rival.predict(o, state=state[:, :self.rival_size], episode_start=starts)
+        state[:, :self.rival_size] = rival_state
+        u_rival = np.asarray(action, dtype=np.float64).reshape(n)
+        columns = [o]
+        if "rival" in self.features:
+            columns.append(u_rival[:, None])
+        if "estimate" in self.features or "fine" in self.features:
+            columns.extend(self._estimate_features(o, state))
+        if "history" in self.features:
+            columns.append(state[:, self.rival_size + 1:self.rival_size + 1 + _HISTORY])
+        if "time" in self.features:
+            columns.append((state[:, self.rival_size] * self.control_dt / self.time_scale)[:, None])
+        return u_rival, np.concatenate(columns, axis=1).astype(np.float32), state
+
+    def _estimate_features(self, o, state) -> list:
+        es = np.ascontiguousarray(state[:, :self.estimator.state_size])
+        est = self.estimator.estimates(es)
+        q = self.rival.decode(o)
+        distance = q["trolley_position"] + q["target_error"] - est["x"]  # target - estimated position
+        length = est["pendulum_length"]
+        out = []
+        if "estimate" in self.features:
+            s = ESTIMATE_SCALES
+            out.append(np.stack([distance / s["distance"], est["v"] / self.max_speed,
+                                 est["drive_acceleration"] / self.max_acceleration,
+                                 est["swing_angle"] / s["swing_angle"], est["swing_rate"] / s["swing_rate"],
+                                 length / s["pendulum_length"], est["drive_delay"] / s["drive_delay"],
+                                 est["drive_time_constant"] / s["drive_time_constant"]], axis=1))
+        if "fine" in self.features:
+            f = FINE_SCALES
+            out.append(np.tanh(np.stack([distance / f["distance"], est["v"] / (f["speed"] * self.max_speed),
+                                         length * est["swing_angle"] / f["offset"],
+                                         length * est["swing_rate"] / f["offset_rate"]], axis=1)))
+        return out
+
+    def commit(self, state: np.ndarray, action) -> np.ndarray:
+        """Tell the rival's estimator the command sent (``action``: the float32 fractions of a_max the env
+        gets), push it into the history and count the step; returns the state (updated in place)."""
+        a = np.asarray(action, dtype=np.float32).reshape(state.shape[0]).astype(np.float64)
+        if self.estimator is not None:
+            es = np.ascontiguousarray(state[:, :self.estimator.state_size])
+            self.estimator.record_command(es, a * self.max_acceleration)  # as LQGController records its own
+            state[:, :self.estimator.state_size] = es
+        h = self.rival_size + 1
+        state[:, h + 1:h + _HISTORY] = state[:, h:h + _HISTORY - 1]
+        state[:, h] = a
+        state[:, self.rival_size] += 1.0
+        return state
+
+
+def _check_scale(value) -> float:
+    return number("RivalResidual", "residual_scale", value, low=0.0, high=2.0, low_open=True,
+                  unit="(fractions of a_max)")
+
+
+class RivalResidual(VecEnvWrapper):
+    """Training-time VecEnv wrapper: the agent's action is a correction to a classical rival's command (module
+    docstring), for every env of the batch; the rival's per-env state restarts when an env resets.
+
+    Args:
+        venv: a VecEnv of crane envs (the batched env of ``train.py --vec batched``, or a DummyVecEnv).
+        controller: the rival, ``"package.module:name"`` (default :data:`DEFAULT_RIVAL`, the benchmark's
+            ``zv_fast_lqg``), called as ``name(env=<crane env>, **controller_kwargs)``.
+        controller_kwargs: its arguments.
+        features: the network's feature groups after the observation (:data:`FEATURES`).
+        residual_scale: the correction's range, a fraction of a_max (default 0.5).
+        residual_penalty: a training-time price ``-residual_penalty * clip(u_rl)^2 * dt`` per control step
+            (``info["reward_residual"]``; default 0), added to the Monitor-style episode return too.
+
+    Observation: ``Box(-inf, inf, (n_inputs,))``; action ``Box(-1, 1, (1,))``, the correction u_rl.  Each info
+    carries ``rival_action`` and ``residual_action``; ``info["terminal_observation"]`` the inputs of the
+    episode's last observation (the rival run on it).
+    """
+
+    def __init__(self, venv, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
+                 features=FEATURES, residual_scale: float = 0.5, residual_penalty: float = 0.0):
+        if venv.action_space.shape != (1,):
+            raise ValueError(f"RivalResidual corrects the trolley command only (action shape (1,)), got "
+                             f"{venv.action_space.shape}")
+        self.rival_inputs = RivalInputs(crane_env_of(venv), controller, controller_kwargs, features)
+        super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, shape=(self.rival_inputs.n_inputs,),
+                                                            dtype=np.float32),
+                         action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        self.residual_scale = _check_scale(residual_scale)
+        self.residual_penalty = number("RivalResidual", "residual_penalty", residual_penalty, low=0.0)
+        n = self.num_envs
+        self._state = self.rival_inputs.new_state(n)
+        self._u_rival = np.zeros(n)
+        self._u_rl = np.zeros(n)
+        self._penalty_sum = np.zeros(n)
+
+    def reset(self):
+        obs = self.venv.reset()
+        n = self.num_envs
+        self._penalty_sum[:] = 0.0
+        self._u_rival, inputs, self._state = self.rival_inputs.inputs(obs, self.rival_inputs.new_state(n),
+                                                                      np.ones(n, dtype=bool))
+        return inputs
+
+    def step_async(self, actions) -> None:
+        u_rl = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
+        if not np.isfinite(u_rl).all():
+            raise ValueError(f"RivalResidual: the actions must be finite, got {u_rl.tolist()!r}")
+        self._u_rl = u_rl
+        a = compose(self._u_rival, u_rl, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
+        self._state = self.rival_inputs.commit(self._state, a)
+        self.venv.step_async(a)
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        n = self.num_envs
+        rewards = np.asarray(rewards, dtype=np.float64).copy()
+        done_rows = np.flatnonzero(dones)
+        last = np.array(obs, dtype=np.float64)
+        for i in done_rows:
+            last[i] = infos[i]["terminal_observation"]
+        ri = self.rival_inputs
+        # every env's rival goes on (the finished ones' on their last observation, for the terminal inputs) ...
+        u_rival, inputs, state = ri.inputs(last, self._state, np.zeros(n, dtype=bool))
+        dt = ri.control_dt
+        for i in range(n):
+            info = infos[i]
+            info["rival_action"] = float(self._u_rival[i])
+            info["residual_action"] = float(self._u_rl[i])
+            if self.residual_penalty > 0.0:
+                clipped = min(1.0, max(-1.0, float(self._u_rl[i])))
+                term = -self.residual_penalty * clipped * clipped * dt
+                info["reward_residual"] = term
+                rewards[i] += term
+                self._penalty_sum[i] += term
+                if dones[i] and "episode" in info:
+                    info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._penalty_sum[i])
+        if done_rows.size:
+            # ... and the finished ones start again on their reset observation
+            for i in done_rows:
+                infos[i]["terminal_observation"] = inputs[i].copy()
+            u0, x0, s0 = ri.inputs(np.asarray(obs)[done_rows], ri.new_state(done_rows.size),
+                                   np.ones(done_rows.size, dtype=bool))
+            u_rival[done_rows], inputs[done_rows], state[done_rows] = u0, x0, s0
+            self._penalty_sum[done_rows] = 0.0
+        self._u_rival, self._state = u_rival, state
+        return inputs, rewards.astype(np.float32), dones, infos
+
+
+class RivalResidualPredictor:
+    """Evaluation-time composition for a network trained under :class:`RivalResidual`: raw observations in,
+    crane actions out, with SB3's ``predict(obs, state=None, episode_start=None, deterministic=True)`` on a
+    batch.  The rival's state (and the command history) travel in the returned ``state`` (SB3's way: pass it
+    back, ``state=None`` or ``episode_start`` at an episode's start); called the plain way, ``predict(obs)``
+    with neither, the predictor keeps it itself and starts new episodes where the observation shows one
+    (:class:`agents.control.episodes.EpisodeStarts`; :meth:`reset` between episodes it cannot tell apart).
+
+    Args:
+        network: ``network(inputs (n, n_inputs) float32, deterministic) -> u_rl (n,) or (n, 1)`` (the trained
+            model behind its frozen observation normalisation).
+        env: the crane env the rival is built for.
+        controller, controller_kwargs, features, residual_scale: as the RivalResidual it was trained under.
+    """
+
+    def __init__(self, network: Callable, env, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
+                 features=FEATURES, residual_scale: float = 0.5):
+        self.network = network
+        self.rival_inputs = RivalInputs(env, controller, controller_kwargs, features)
+        self.residual_scale = _check_scale(residual_scale)
+        rival = self.rival_inputs.rival
+        self._episode_starts = EpisodeStarts(rival.max_speed, rival.control_dt, rival.beam_length,
+                                             observed=rival.observed, config=self.rival_inputs.config)
+        self._kept = None
+
+    @classmethod
+    def for_wrapper(cls, network: Callable, env, wrapper_kwargs: dict) -> RivalResidualPredictor:
+        """The predictor of a network trained under ``RivalResidual(**wrapper_kwargs)`` (its recorded arguments;
+        the training-time ``residual_penalty`` is left out)."""
+        keep = ("controller", "controller_kwargs", "features", "residual_scale")
+        return cls(network, env, **{k: wrapper_kwargs[k] for k in keep if k in wrapper_kwargs})
+
+    def reset(self) -> None:
+        """Forget the state kept for plain ``predict(obs)`` calls."""
+        self._kept = None
+        self._episode_starts.reset()
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        ri = self.rival_inputs
+        o = np.asarray(obs, dtype=np.float64)
+        if o.shape[-1:] != (ri.n_obs,) or o.ndim not in (1, 2):
+            raise ValueError(f"RivalResidualPredictor.predict: obs must have shape ({ri.n_obs},) or (n, {ri.n_obs}), "
+                             f"got {o.shape}")
+        single = o.ndim == 1
+        o = o.reshape(-1, ri.n_obs)
+        n = o.shape[0]
+        plain = state is None and episode_start is None
+        if plain:
+            starts = self._episode_starts(o)
+            st = self._kept if self._kept is not None and self._kept.shape[0] == n else ri.new_state(n)
+        elif state is None:
+            st, starts = ri.new_state(n), np.ones(n, dtype=bool)
+        else:
+            st = np.array(state, dtype=np.float64).reshape(n, ri.state_size)
+            starts = np.zeros(n, dtype=bool)
+            if episode_start is not None:
+                starts = starts | np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
+        u_rival, inputs, st = ri.inputs(o, st, starts)
+        u_rl = np.asarray(self.network(inputs, deterministic), dtype=np.float64).reshape(n)
+        action = compose(u_rival, u_rl, self.residual_scale).astype(np.float32).reshape(n, 1)
+        st = ri.commit(st, action)
+        if plain:
+            self._kept = st
+        return (action.reshape(1) if single else action), st.copy()
