@@ -79,7 +79,7 @@ NOISE_FLOOR = 1e-6
 # ---- the configuration vector cf ----------------------------------------------------------------------------
 (CF_H, CF_NSUB, CF_AMAX, CF_VMAX, CF_LO, CF_HI, CF_JERK, CF_QD, CF_QS, CF_SX, CF_SV, CF_STH, CF_SOM, CF_LAT,
  CF_PER, CF_HOIST, CF_T0, CF_HVMAX, CF_HAMAX, CF_KNOCK_THR, CF_FORGET, CF_KNOCK_J, CF_TH_VAR0, CF_OM_VAR0,
- CF_MIN_MASS, CF_G, CF_PRUNE, CF_KNOCK_MEMORY, CF_KNOCK_SUM, CF_FADING, CF_SIZE) = range(31)
+ CF_MIN_MASS, CF_G, CF_PRUNE, CF_KNOCK_MEMORY, CF_KNOCK_SUM, CF_FADING, CF_FADING_FROM, CF_SIZE) = range(32)
 
 # ---- the row layout lay (offsets of the blocks of a state row, then block sizes) ----------------------------
 (L_STEP, L_TARGET, L_ROPE0, L_ROPE1, L_ROPEN, L_MASS, L_CMD, L_DX, L_DV, L_DLAG, L_DOUT, L_DPXX, L_DPXV, L_DPVV,
@@ -204,7 +204,7 @@ def _camera_update(row, lay, cf, offsets, z_theta, z_omega, scored):
         nis_sum = cf[CF_KNOCK_MEMORY] * row[lay[L_NIS]] + nis_min
         knock = nis_min > cf[CF_KNOCK_THR] or nis_sum > cf[CF_KNOCK_SUM]
         row[lay[L_NIS]] = 0.0 if knock else nis_sum
-        expected = 2.0 / (1.0 - cf[CF_KNOCK_MEMORY])
+        expected = cf[CF_FADING_FROM] * 2.0 / (1.0 - cf[CF_KNOCK_MEMORY])
         if not knock and nis_sum > expected and cf[CF_FADING] > 0.0:
             # more innovation than the noise explains: fade the filters' memory in proportion
             factor = 1.0 + cf[CF_FADING] * (nis_sum / expected - 1.0)
@@ -524,17 +524,27 @@ class FieldEstimator:
             over a few samples; without knocks the sum averages 2 / (1 - knock_memory)).
         fading: how much a weighted innovation sum above its noise-only mean (and below knock_sum_threshold)
             widens the swing filters' covariances: by the factor 1 + fading (sum / mean - 1) (0: never).
+        fading_from: the fading starts where the weighted sum exceeds fading_from times its noise-only mean
+            (``mean`` above; 1: as soon as it is above the mean, which noise alone does at about 45 % of the
+            samples).
         likelihood_memory: the offset candidates' log-likelihoods forget with this time constant [camera samples]
             (inf: never).
         prune: a drive candidate whose log-likelihood falls this far below the best one's is dropped for the rest
             of the episode (its weight is below exp(-prune); saves most of the bank's cost once identified).
+        knock_impulse: the largest knock the knock test allows for [N s] (0: no knock test and no fading).  Default:
+            the top of the env's ``knock_impulse_range`` when its ``knock_rate`` is > 0, else 0.  Knocks also come
+            from ``reset(options={"knocks": ...})`` whatever the rate (the field suite's knock families set
+            knock_rate 0 and fix the knock); pass the impulse to be ready for them (the LQG controllers do: with
+            the test off, a 1500 N s knock on a parked 12 t payload took the swing estimate ~5 s to follow and the
+            payload ~16 s to be still again).
     """
 
     def __init__(self, config: EnvConfig, *, delay_step: float = 0.01, lag_step: float = 0.0125, n_offsets: int = 17,
                  drive_process_noise: float = 1e-6, swing_process_noise: float = 1e-7, knock_threshold: float = 20.0,
                  knock_memory: float = 0.7, knock_sum_threshold: float = 25.0, fading: float = 1.0,
+                 fading_from: float = 1.0,
                  likelihood_memory: float = 300.0,
-                 prune: float = 30.0):
+                 prune: float = 30.0, knock_impulse: float | None = None):
         owner = "FieldEstimator"
         if not isinstance(config, EnvConfig):
             raise ValueError(f"{owner}.config must be an EnvConfig (env.unwrapped.config), got "
@@ -577,6 +587,8 @@ class FieldEstimator:
             raise ValueError(f"{owner}.knock_sum_threshold = {knock_sum_threshold!r} must be > 0")
         if not prune > 0.0:
             raise ValueError(f"{owner}.prune = {prune!r} must be > 0")
+        if not (math.isfinite(fading_from) and fading_from >= 1.0):
+            raise ValueError(f"{owner}.fading_from = {fading_from!r} must be >= 1")
         if not likelihood_memory > 0.0:
             raise ValueError(f"{owner}.likelihood_memory = {likelihood_memory!r} must be > 0 (inf: never forget)")
         self.config = config
@@ -635,7 +647,11 @@ class FieldEstimator:
                                                  config.hoist_max_acceleration)
         cf[CF_KNOCK_THR] = knock_threshold
         cf[CF_FORGET] = 1.0 if not math.isfinite(likelihood_memory) else math.exp(-1.0 / likelihood_memory)
-        cf[CF_KNOCK_J] = float(config.knock_impulse_range[1]) if config.knock_rate > 0.0 else 0.0
+        if knock_impulse is None:
+            knock_impulse = float(config.knock_impulse_range[1]) if config.knock_rate > 0.0 else 0.0
+        if not (math.isfinite(knock_impulse) and knock_impulse >= 0.0):
+            raise ValueError(f"{owner}.knock_impulse = {knock_impulse!r} N s must be >= 0")
+        cf[CF_KNOCK_J] = float(knock_impulse)
         cf[CF_TH_VAR0] = _variance(config.initial_swing_range) + 1e-8
         cf[CF_OM_VAR0] = _variance(config.initial_swing_rate_range) + 1e-8
         cf[CF_MIN_MASS] = float(min(masses))
@@ -644,6 +660,7 @@ class FieldEstimator:
         cf[CF_KNOCK_MEMORY] = knock_memory
         cf[CF_KNOCK_SUM] = knock_sum_threshold
         cf[CF_FADING] = fading
+        cf[CF_FADING_FROM] = fading_from
         self._cf = cf
 
     @property

@@ -24,8 +24,12 @@ and the env's documented configuration only, and get the state, the drive and th
   reference's trolley is kept as z = x + T v and w = v + T a (z' = w, w' = u whatever the lag, so where it stops is
   exact) and shown to the feedback with the identified lag; each ramp's reference swing runs in the model of the
   ramp's own design length (which its shaper cancels), so that the swing the acceleration leaves through its
-  length error is a deviation the feedback damps during the cruise.  Past the plan's end (and five lag time
-  constants), LQG regulation at the target.
+  length error is a deviation the feedback damps during the cruise.  From the plan's end on, the feedback uses a
+  stiffer *regulation* LQR (its own weights: the residual swing is damped about twice as fast); past the plan's
+  end and five lag time constants, LQG regulation at the target.  ``shaper="zvd"`` / ``"ei"`` plan the same way
+  with the robust shapers (a whole swing period per ramp instead of half of one); EI's design leaves 5 % of the
+  unshaped swing at the design length by construction, which at the field's speeds is several centimetres of
+  payload swing for the regulation to remove.
 
 Both are :class:`~agents.control.controllers.Controller` subclasses built with ``env=`` (they need the env's
 configuration), answer SB3's ``predict`` and keep everything in the returned per-env state.
@@ -74,7 +78,7 @@ class LQGController(Controller):
         super().__init__(env=env)
         config = getattr(env, "unwrapped", env).config
         if estimator is None:
-            estimator = FieldEstimator(config)
+            estimator = FieldEstimator(config, **self.estimator_options(config))
         elif not isinstance(estimator, FieldEstimator) or estimator.config is not config:
             raise ValueError(f"{owner}.estimator must be a FieldEstimator built on this env's config")
         self.estimator = estimator
@@ -91,6 +95,21 @@ class LQGController(Controller):
 
     #: Extra per-env state after the estimator's (subclasses keep their plan there).
     plan_size = 0
+
+    @staticmethod
+    def estimator_options(config) -> dict:
+        """The FieldEstimator settings the controllers use by default: the knock test always on, for knocks up to
+        the top of the env's ``knock_impulse_range`` (a knock can come from the reset options when the env's
+        knock_rate is 0), at thresholds 30 (one sample) and 40 (the weighted sum) instead of 20 and 25 (at
+        those, false alarms on a parked payload kicked it out of the band late in 2 of 8 hoist_up /
+        payload_heavy tuning episodes), and the filters' fading only from 2.5 times the innovation sum's
+        noise-only mean (from 1 times, noise alone fades the filters at about 45 % of the camera samples and the
+        noisy estimate lets the parked payload wander out of the 2 cm band).  Picked on LadleCraneField-v0 seeds
+        20 000 000 + 1000 (family + 1) + i (the field suite's families, 4 each, i < 4): the knock_parked
+        family's time from the knock to done 12.8 s -> 7.6 s (fading from 1x: 27 s and a quarter never done;
+        from 2x: 7.6 s but the camera family 1 s slower)."""
+        return {"knock_impulse": float(config.knock_impulse_range[1]), "fading_from": 2.5, "knock_threshold": 30.0,
+                "knock_sum_threshold": 40.0}
 
     # ---- the model and its gains ------------------------------------------------------------------------------
     @staticmethod
@@ -124,21 +143,26 @@ class LQGController(Controller):
     GAIN_LENGTH_STEP = 0.25
     GAIN_LAG_STEP = 0.05
 
-    def _solved_gain(self, length: float, lag: float) -> np.ndarray:
+    def _weight_set(self, phase: str):
+        """(state weights (5,), command weight) of the LQR of ``phase`` ("track": the default set)."""
+        return self.weights, self.r
+
+    def _solved_gain(self, length: float, lag: float, phase: str = "track") -> np.ndarray:
         key = self._key(length, lag)
-        k = self._gains.get(key)
+        k = self._gains.get((phase, key))
         if k is None:
             ad, bd = self.discrete_model(*key)
             b = bd[:, None]
-            q = np.diag(self.weights)
-            p = scipy.linalg.solve_discrete_are(ad, b, q, np.array([[self.r]]))
-            k = self._gains[key] = np.linalg.solve(self.r + b.T @ p @ b, b.T @ p @ ad).reshape(5)
+            weights, r = self._weight_set(phase)
+            p = scipy.linalg.solve_discrete_are(ad, b, np.diag(weights), np.array([[r]]))
+            k = self._gains[(phase, key)] = np.linalg.solve(r + b.T @ p @ b, b.T @ p @ ad).reshape(5)
         return k
 
-    def gain(self, length: float, lag: float) -> np.ndarray:
+    def gain(self, length: float, lag: float, phase: str = "track") -> np.ndarray:
         """The LQR gain K (5,) for the pendulum length ``length`` [m] and the drive lag ``lag`` [s]: u = -K s
         (``scipy.linalg.solve_discrete_are`` on a grid GAIN_LENGTH_STEP by GAIN_LAG_STEP, bilinear in between;
-        interpolated gains are within 0.2 % of the solved ones over the field ranges)."""
+        interpolated gains are within 0.2 % of the solved ones over the field ranges).  ``phase``: which weight
+        set ("track", the constructor's weights; TrackingLQGController also has "regulate")."""
         if not (math.isfinite(length) and length > 0.0):
             raise ValueError(f"{type(self).__name__}: pendulum length {length!r} m must be > 0")
         if not (math.isfinite(lag) and lag >= 0.0):
@@ -150,13 +174,14 @@ class LQGController(Controller):
         for di, fx in ((0, 1.0 - wx), (1, wx)):
             for dj, fy in ((0, 1.0 - wy), (1, wy)):
                 if fx * fy > 1e-12:
-                    k = k + fx * fy * self._solved_gain((i + di) * self.GAIN_LENGTH_STEP, (j + dj) * self.GAIN_LAG_STEP)
+                    k = k + fx * fy * self._solved_gain((i + di) * self.GAIN_LENGTH_STEP,
+                                                        (j + dj) * self.GAIN_LAG_STEP, phase)
         return k
 
-    def closed_loop_poles(self, length: float, lag: float) -> np.ndarray:
+    def closed_loop_poles(self, length: float, lag: float, phase: str = "track") -> np.ndarray:
         """Eigenvalues of A_d - B_d K (inside the unit circle)."""
         ad, bd = self.discrete_model(length, lag)
-        return np.linalg.eigvals(ad - np.outer(bd, self.gain(length, lag)))
+        return np.linalg.eigvals(ad - np.outer(bd, self.gain(length, lag, phase)))
 
     # ---- the step ---------------------------------------------------------------------------------------------
     def _act(self, obs, state, starts):
@@ -201,9 +226,18 @@ class TrackingLQGController(LQGController):
         shaper: "zv" (default), "zvd" or "ei" (:data:`crane_env.physics.profiles.SHAPERS`).
         plan_speed: the plan's cruise speed / v_max (headroom for the feedback at cruise).
         plan_acceleration: the plan's largest acceleration / a_max (headroom for the feedback in the ramps).
-        q_position, q_velocity: as :class:`LQGController`; these defaults, plan_speed and plan_acceleration were
-            picked on LadleCraneField-v0 seeds 0-19 (mean time to delivery, grid over q_position 1-30, q_velocity
-            1-3, q_swing 1e3-3e3, plan_speed 0.95-1, plan_acceleration 0.8-1).
+        q_position, q_velocity, q_swing, q_swing_rate: the tracking LQR's weights (as :class:`LQGController`);
+            q_position, q_velocity, plan_speed and plan_acceleration were picked on LadleCraneField-v0 seeds 0-19
+            (mean time to delivery, grid over q_position 1-30, q_velocity 1-3, q_swing 1e3-3e3, plan_speed
+            0.95-1, plan_acceleration 0.8-1); q_swing 3e3 and q_swing_rate 3e2 (were 1e3, 1e2), and a re-check of
+            plan_speed 0.98-1 and plan_acceleration 0.9-1 (1 and 1 cost 0.4-1.6 s per family: the feedback needs
+            the headroom), on the field suite's families with seeds 20 000 000 + 1000 (family + 1) + i, i < 4
+            (mean excess over the lower bound).
+        regulation: the regulation LQR's weights from the plan's end on, a dict with any of q_position,
+            q_velocity, q_drive, q_swing, q_swing_rate, r (default :attr:`REGULATION`; picked on those seeds from
+            {q_swing 1e4, 3e4} x {r 1, 3.7} x {q_position 10, 30}: the mean excess over the families 4.02 ->
+            3.84 s, knock_parked's recovery 7.7 -> 7.4 s; stiffer (q_swing 3e4, r 1) was slower on short moves
+            and in the drive and camera families).
         Others as :class:`LQGController`.
     """
 
@@ -214,15 +248,29 @@ class TrackingLQGController(LQGController):
     plan_size = len(_FIELDS)
 
     def __init__(self, shaper: str = "zv", *, env, plan_speed: float = 0.98, plan_acceleration: float = 0.9,
-                 q_position: float = 10.0, q_velocity: float = 1.0, **kw):
+                 q_position: float = 10.0, q_velocity: float = 1.0, q_swing: float = 3e3, q_swing_rate: float = 3e2,
+                 regulation: dict | None = None, **kw):
         if shaper not in SHAPERS:
             raise ValueError(f"TrackingLQGController.shaper = {shaper!r} must be one of {sorted(SHAPERS)}")
-        super().__init__(env=env, q_position=q_position, q_velocity=q_velocity, **kw)
+        super().__init__(env=env, q_position=q_position, q_velocity=q_velocity, q_swing=q_swing,
+                         q_swing_rate=q_swing_rate, **kw)
         if not 0.0 < float(plan_speed) <= 1.0:
             raise ValueError(f"TrackingLQGController.plan_speed = {plan_speed!r} must be in (0, 1]")
         if not 0.0 < float(plan_acceleration) <= 1.0:
             raise ValueError(f"TrackingLQGController.plan_acceleration = {plan_acceleration!r} must be in (0, 1]")
         self.shaper = shaper
+        reg = dict(self.REGULATION if regulation is None else regulation)
+        unknown = set(reg) - set(self.REGULATION)
+        if unknown:
+            raise ValueError(f"TrackingLQGController.regulation: unknown weights {sorted(unknown)}; known: "
+                             f"{', '.join(self.REGULATION)}")
+        reg = {**dict(zip(("q_position", "q_velocity", "q_drive", "q_swing", "q_swing_rate"), self.weights),
+                      r=self.r), **reg}
+        #: The regulation LQR's state weights (5,) and command weight, used from the plan's end on.
+        self.regulation_weights = np.array([positive("TrackingLQGController", f"regulation {n}", reg[n])
+                                            for n in ("q_position", "q_velocity", "q_drive", "q_swing",
+                                                      "q_swing_rate")])
+        self.regulation_r = positive("TrackingLQGController", "regulation r", reg["r"])
         self.plan_speed = float(plan_speed)
         self.plan_acceleration = float(plan_acceleration)
         self.name = f"{shaper}_fast_lqg"
@@ -231,6 +279,15 @@ class TrackingLQGController(LQGController):
         lo, hi = config.pendulum_length_offset_range or (config.pendulum_length_offset,) * 2
         #: The length offset the acceleration is planned for (the middle of its range: not yet identified).
         self.prior_offset = 0.5 * (float(lo) + float(hi))
+
+    #: The regulation weights from the plan's end on (the tracking weights where not given).
+    REGULATION = {"q_position": 30.0, "q_velocity": 3.0, "q_drive": 1e-3, "q_swing": 1e4, "q_swing_rate": 1e3,
+                  "r": 1.0 / 0.52 ** 2}
+
+    def _weight_set(self, phase: str):
+        if phase == "regulate":
+            return self.regulation_weights, self.regulation_r
+        return self.weights, self.r
 
     # ---- shaped ramps -----------------------------------------------------------------------------------------
     def shaper_impulses(self, length: float):
@@ -424,7 +481,7 @@ class TrackingLQGController(LQGController):
                 u_ff = ua + ud
             else:
                 u_ff = 0.0
-            k = self.gain(p.length[i], p.T[i])
+            k = self.gain(p.length[i], p.T[i], "track" if now < self._plan_end(row) else "regulate")
             u[i] = u_ff - float(k @ (s[i] - ref))
             self._advance_reference(row, ua, ud, p.T[i])
             row[f["step"]] += 1.0
