@@ -291,14 +291,31 @@ class TrackingLQGController(LQGController):
 
     # ---- shaped ramps -----------------------------------------------------------------------------------------
     def shaper_impulses(self, length: float):
-        """(amplitudes, times) of the shaper for a pendulum of ``length`` [m]."""
-        return SHAPERS[self.shaper](math.sqrt(GRAVITY / length), 0.0)
+        """(amplitudes, times) of the shaper for a pendulum of ``length`` [m] (cached: the planner asks for the
+        same lengths at every step)."""
+        return self._cached("_impulse_cache", (float(length),),
+                            lambda: SHAPERS[self.shaper](math.sqrt(GRAVITY / length), 0.0))
 
     def ramp_time(self, length: float, speed: float) -> float:
         """The base ramp time [s] from rest to ``speed`` whose shaped acceleration stays within plan_acceleration
-        a_max."""
-        amps, times = self.shaper_impulses(length)
-        return fastest_shaped_ramp_time(amps, times, speed, self.plan_acceleration * self.max_acceleration)
+        a_max (cached)."""
+        def solve():
+            amps, times = self.shaper_impulses(length)
+            return fastest_shaped_ramp_time(amps, times, speed, self.plan_acceleration * self.max_acceleration)
+
+        return self._cached("_ramp_cache", (float(length), float(speed)), solve)
+
+    def _cached(self, name: str, key: tuple, compute):
+        """compute() once per key (a bounded per-instance dict: pure functions of the key, so the answers are
+        the same bits as without it)."""
+        cache = self.__dict__.setdefault(name, {})
+        try:
+            return cache[key]
+        except KeyError:
+            if len(cache) >= 8192:
+                cache.clear()
+            value = cache[key] = compute()
+            return value
 
     @staticmethod
     def _remaining(now, start, ramp):
