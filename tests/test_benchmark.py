@@ -343,3 +343,25 @@ def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run
     assert h["time"].size == h["command"].size == 61 and h["time"][-1] == pytest.approx(6.0)
     assert h["lower_bound"] == next(r.lower_bound for r in rows if r.scenario == "camera/0")
     assert run(quick=True, update_readme=True, policies="none", controllers="zero") == 2
+
+
+def test_a_policy_trained_on_the_field_env_is_run_on_the_field_suite_and_skipped_on_the_ideal_one():
+    """What a learned policy observes comes from its training env's registration when its env arguments do not
+    name ``observed``: a LadleCraneField-v0 policy runs on the field suite, not on the ideal one."""
+    from types import SimpleNamespace
+
+    from agents.evaluation import suite_report as sr
+
+    class Field:
+        env_id = "LadleCraneField-v0"
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):  # pragma: no cover
+            return np.zeros((len(obs), 1), np.float32), state
+
+    entry = SimpleNamespace(name="field_policy", env_kwargs={"episode_time_limit": 60.0}, predictor=Field(),
+                            notes=())
+    skipped: list = []
+    assert [n for n, _, _ in sr.controller_factories("none", [entry], suites.get_suite("field"), skipped)] == \
+        ["field_policy"] and skipped == []
+    assert sr.controller_factories("none", [entry], suites.get_suite("ideal"), skipped) == []
+    assert skipped and skipped[0][0] == "field_policy"

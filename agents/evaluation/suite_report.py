@@ -101,7 +101,7 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
             out.append((name, _baseline_factory(name), []))
     observed = suite.scenarios[0].env_arguments().get("observed")
     for entry in policies:
-        trained = (entry.env_kwargs or {}).get("observed")
+        trained = _trained_observed(entry)
         if _names(trained) != _names(observed):
             missing = [q for q in _names(trained) if q not in _names(observed)]
             reason = (f"it observes {', '.join(missing)}, which the suite's env does not sense" if missing else
@@ -112,6 +112,25 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
             continue
         out.append((entry.name, _policy_factory(entry.predictor), list(entry.notes)))
     return out
+
+
+def _trained_observed(entry):
+    """What a learned policy observes: ``observed`` of its env arguments over its training env's registered
+    ones (a policy trained on LadleCraneField-v0 observes the field env's quantities without naming them)."""
+    kwargs = dict(entry.env_kwargs or {})
+    if "observed" in kwargs:
+        return kwargs["observed"]
+    env_id = getattr(entry.predictor, "env_id", None)
+    if env_id:
+        import gymnasium as gym
+
+        import crane_env  # noqa: F401  (registers the env ids)
+
+        try:
+            return dict(gym.spec(env_id).kwargs).get("observed")
+        except gym.error.Error:
+            return None
+    return None
 
 
 def _names(observed) -> tuple[str, ...]:
