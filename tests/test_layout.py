@@ -4,6 +4,7 @@ hidden behind module ``__getattr__`` factories, and the scripts are never import
 Layers (README, "What is where"), each importing only itself and the ones before it:
 
     crane_env.physics  <-  crane_env.envs  <-  agents.control  <-  agents.evaluation  <-  agents.learning
+        <-  agents.sweep
     crane_env.physics  <-  crane_env.studies
 
 Only agents.learning imports torch / Stable-Baselines3.  The check reads every import statement, including those
@@ -28,6 +29,7 @@ LAYERS = {
     "agents.control": 2,
     "agents.evaluation": 3,
     "agents.learning": 4,
+    "agents.sweep": 5,  # Ray Tune over the training runs (imports Ray only when a sweep runs)
     "agents": 4,  # the package facade: controllers, and load_policy on call
 }
 #: Utilities of no layer, importable from everywhere, importing nothing of ours.
@@ -126,7 +128,7 @@ def test_imports_go_one_way(name):
 @pytest.mark.parametrize("name", sorted(SOURCES))
 def test_only_the_learning_layer_imports_torch_or_sb3(name):
     third = {m.split(".")[0] for m in GRAPH[name] if not _ours(m)}
-    if _rank(name) != 4:
+    if _rank(name) not in (4, 5):
         assert not third & LEARNING_ONLY, f"{name} imports {sorted(third & LEARNING_ONLY)}"
     if _rank(name) == "studies":
         assert "gymnasium" not in third, f"{name} imports gymnasium (the studies run on the physics only)"

@@ -471,3 +471,11 @@ def test_rl_zoo3_trains_with_the_project_hyperparameter_file(tmp_path):
     assert policy.env_kwargs["episode_time_limit"] == 40.0
     action, _ = policy.predict(_raw_obs(1, 2))
     assert action.shape == (2, 1)
+
+
+def test_command_line_numbers_in_e_notation_are_numbers():
+    """-p learning_rate=1e-4 (train.py's own example): YAML 1.1 reads 1e-4 as a string; it is a float here, and a
+    schedule or a word stays a string."""
+    values = hyperparams.parse_key_values(["learning_rate=1e-4", "clip_range=lin_0.2", "policy=MlpPolicy",
+                                           "gamma=0.99"], "-p")
+    assert values == {"learning_rate": 1e-4, "clip_range": "lin_0.2", "policy": "MlpPolicy", "gamma": 0.99}

@@ -46,9 +46,15 @@ def default_hyperparams_file(algo: str) -> Path:
 def _parse_value(text: str):
     """A command-line value: YAML scalar/list/dict syntax (true, 1e-4, [64, 64], {a: 1}) or a plain string."""
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError:
         return text
+    if isinstance(value, str):  # YAML 1.1 reads 1e-4 (no dot) as a string; a number is meant
+        try:
+            return float(value) if value.strip().lower() not in ("nan", "inf", "-inf", "+inf") else value
+        except ValueError:
+            return value
+    return value
 
 
 def parse_key_values(items, what: str) -> dict[str, Any]:
