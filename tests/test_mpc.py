@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import crane_env  # noqa: F401  (registers the env ids)
+from agents.control.estimation import FieldEstimator
 from agents.control.mpc import (
     ESTIMATE_NAMES,
     LatencyKalmanEstimator,
@@ -19,6 +20,7 @@ from agents.control.mpc import (
     hoist_forecast,
     stage_step,
 )
+from agents.control.mpc_time import TimeOptimalPlanner
 
 G = 9.81
 
@@ -113,6 +115,14 @@ def test_arguments_are_checked():
         MPCController(env=env, weights={"swingg": 1.0})
     with pytest.raises(ValueError, match="stage_steps"):
         MPCController(env=env, stage_steps=(1, 0, 2))
+    with pytest.raises(ValueError, match="planner"):
+        MPCController(env=env, planner="fastest")
+    with pytest.raises(ValueError, match="estimator"):
+        MPCController(env=env, estimator="kalman")
+    with pytest.raises(ValueError, match="hold_exit"):
+        MPCController(env=env, hold_enter=0.1, hold_exit=0.05)
+    with pytest.raises(ValueError, match="FieldEstimator"):
+        MPCController(env=env, estimator=FieldEstimator(gym.make("LadleCraneField-v0").unwrapped.config))
 
 
 def test_one_gauss_newton_step_per_control_step_lands_on_the_converged_plan():
@@ -120,8 +130,8 @@ def test_one_gauss_newton_step_per_control_step_lands_on_the_converged_plan():
     solving the same nonlinear program to convergence, along a move with swing: the first commands (the only ones
     applied) agree to 0.02 m/s^2, and iterating the Gauss-Newton steps converges to IPOPT's plan (1e-5 m/s^2)."""
     env = gym.make("LadleCrane-v0", initial_swing_angle=0.05)
-    rti = MPCController(env=env)
-    nlp = MPCController(env=env, solver="ipopt")
+    rti = MPCController(env=env, planner="receding", hold=False)  # the receding-horizon QP on every step
+    nlp = MPCController(env=env, solver="ipopt", planner="receding", hold=False)
     obs, _ = env.reset(seed=0)
     worst = 0.0
     for k in range(60):
@@ -206,7 +216,7 @@ class _RecordingEstimator:
     """An estimator of the documented protocol that delegates to the built-in one and records its calls."""
 
     def __init__(self, config, drop=None):
-        self.inner = LatencyKalmanEstimator(config)
+        self.inner = LatencyKalmanEstimator(config)  # the update(obs, last_action) protocol
         self.resets, self.updates, self.drop = [], 0, drop
 
     def reset(self, n):
@@ -258,3 +268,67 @@ def test_rows_of_a_batch_are_independent_episodes():
             np.testing.assert_allclose(action[i], single, atol=1e-6)
             single_obs[i] = singles[i].step(action[i])[0]
         obs = venv.step(action)[0]
+
+
+def test_the_planner_finds_the_shortest_swing_free_move_of_its_model():
+    """A 3 m move of a 7.8 m pendulum with a 0.3 s drive lag: the rigid trolley needs 4.9 s; the plan brings the
+    linear model to rest at the target (within the band) in N periods, one period fewer is infeasible, N is
+    within the physical limits (|u| <= a_max, |v| <= v_max along the way) and the swing makes it at least 1 s
+    longer than the rigid move, at most 3 s."""
+    pl = TimeOptimalPlanner(0.1, 0.5, 1.2, (0.0, 28.5), G, tolerance=0.005)
+    n_max = 150
+    a, b = pl.models(np.full(n_max, 7.8), np.zeros(n_max), 0.3)
+    s0 = np.array([-3.0, 0.0, 0.0, 0.0, 0.0])
+    n = pl.shortest(lambda k: pl.feasible(a, b, s0, k, 7.8), None, n_max, n_min=pl.rigid_periods(3.0) - 1)
+    assert n is not None and not pl.feasible(a, b, s0, n - 1, 7.8)
+    assert 4.9 + 1.0 <= n * 0.1 <= 4.9 + 3.0
+    u = pl.smooth_plan(a, b, s0, n + 2, 7.8, 0.0)
+    assert u is not None and np.all(np.abs(u) <= 0.5 + 1e-9)
+    s = s0.copy()
+    for k in range(n + 2):
+        s = a[k] @ s + b[k] * u[k]
+        assert abs(s[1]) <= 1.2 + 1e-6
+    assert np.all(np.abs(s * [1, 1, 1, 7.8, 7.8]) <= 0.005 + 1e-6)
+
+
+def test_the_field_estimator_identifies_the_drive_and_the_length_for_the_plan():
+    """On a field move with a slow drive (0.2 s dead time, 0.5 s lag) and a 2.5 m length offset, the default
+    estimate (FieldEstimator) identifies the dead time within 0.03 s, the lag within 0.1 s and the pendulum
+    length within 0.15 m, and the plan starts one identified dead time ahead."""
+    env = gym.make("LadleCraneField-v0", knock_rate=0.0)
+    ctrl = MPCController(env=env)
+    assert isinstance(ctrl.estimator, FieldEstimator) and ctrl.planner is not None
+    obs, info = env.reset(seed=1000006, options={"drive_delay": 0.2, "drive_time_constant": 0.5,
+                                                  "pendulum_length_offset": 2.5, "start": 5.0, "target": 20.0})
+    for _ in range(150):
+        action, _ = ctrl.predict(obs)
+        obs, _, _, _, info = env.step(action)
+    est = ctrl.last_estimate
+    assert abs(est["drive_delay"][0] - 0.2) < 0.03
+    assert abs(est["drive_time_constant"][0] - 0.5) < 0.1
+    assert abs(est["pendulum_length"][0] - info["pendulum_length"]) < 0.15
+    assert abs(ctrl._delays[0] - 0.2) < 0.03
+
+
+def test_after_delivery_the_hold_keeps_the_payload_still_without_chatter():
+    """A field move without knocks or hoisting: done (trolley and payload within 0.02 m of the target and slower
+    than 0.02 m/s, the benchmark's test on the true state) from before 25 s to the end of a 60 s episode (the
+    benchmark's done time; the hold's gentle LQR on the estimate, not a re-plan on every noisy sample), with little command
+    activity: total variation under 1.5 m/s^2 over the last 30 s (sensor noise alone; the receding MPC without
+    the hold chattered at tens of m/s^2 per episode)."""
+    from agents.evaluation.done import done_mask, done_time, payload_speed
+
+    env = gym.make("LadleCraneField-v0", knock_rate=0.0, terminate_on_delivery=False, episode_time_limit=60.0,
+                   max_episode_steps=600)
+    ctrl = MPCController(env=env)
+    options = {"start": 8.0, "target": 20.0, "rope_length": 6.0, "target_rope_length": 6.0}
+    infos, actions = _run(env, ctrl, 1000007, 600, options=options)
+    get = {k: np.array([i[k] for i in infos]) for k in ("time", "trolley_position", "trolley_velocity",
+                                                       "payload_position", "swing_angle", "swing_rate",
+                                                       "pendulum_length")}
+    speed = payload_speed(get["trolley_velocity"], get["swing_angle"], get["swing_rate"], get["pendulum_length"])
+    done = done_mask(20.0, get["trolley_position"], get["trolley_velocity"], get["payload_position"], speed)
+    assert done_time(get["time"], done) < 25.0  # nan (never done to the end) fails too
+    tail = actions[-300:] * 0.5
+    assert np.abs(np.diff(tail)).sum() < 1.5
+    assert ctrl.holding[0]

@@ -1,8 +1,31 @@
-"""Nonlinear model-predictive control of the trolley (issue 11, section 4): :class:`MPCController`.
+"""Model-predictive control of the trolley (issue 11, section 4): :class:`MPCController`.
 
-The controller plans the trolley's acceleration command over a receding horizon on a model of what the field
+The controller re-plans the trolley's acceleration command at every control step on a model of what the field
 crane is: a rigid beam, a trolley driven through a dead time and a first-order lag, and a pendulum whose length
 changes with the hoist.  It needs CasADi (``pip install -e .[mpc]``); the package imports without it.
+
+What it does by default, on an env whose observation allows it (LadleCraneField-v0, LadleCrane-v0):
+
+1. **Estimate and identify** with :class:`agents.control.estimation.FieldEstimator` (``estimator="field"``):
+   the state, the drive's dead time and lag (a filter bank over their ranges) and the pendulum length (rope plus
+   the identified offset), predicted to the instant the next command acts (one identified dead time ahead).
+2. **Re-plan a time-optimal move** from that prediction (``planner="time_optimal"``,
+   :class:`agents.control.mpc_time.TimeOptimalPlanner`): the fewest control periods N in which the linearised
+   model with the identified lag and length (and the hoist's move) comes to rest at the target, within a
+   5 mm band, under a_max and v_max; the command is the first of the plan for N + 2 periods of least total
+   variation.  Where it finds no plan (beyond its longest), the receding-horizon QP below acts.
+3. **Hold** near the target: once the predicted trolley error and speed and the payload's offset and relative
+   speed are all within ``hold_enter`` (5 cm, 5 cm/s), an LQR (the gains of
+   :class:`agents.control.field_controllers.LQGController` for the identified length and lag, weights
+   :data:`DEFAULT_HOLD_WEIGHTS`) regulates instead of
+   re-planning on every noisy camera sample, until one of them exceeds ``hold_exit`` (0.3 m, 0.3 m/s; a knock).
+
+``planner="receding"`` keeps the receding-horizon QP (the optimal control problem below) on every step (with the
+hold, unless ``hold=False``); ``estimator="latency"`` (or an estimator object of the protocol below) the older
+:class:`LatencyKalmanEstimator`, which does not identify the drive (it uses the middle of the configured ranges),
+and then the QP plans without the time-optimal planner and the hold.
+
+The receding-horizon QP:
 
 Prediction model (state s = [x, v, a, theta, omega], input the command u [m/s^2], piecewise constant)::
 
@@ -51,8 +74,9 @@ Solvers (``solver=``), on the same residuals and constraints, built once per con
 
 State estimate: an ``estimator`` object with ``reset(n)`` and ``update(obs, last_action) -> {name: (n,) array}``
 (``last_action``: the env actions of the previous step, fractions of a_max, shape (n,); zeros at the episode's
-start) giving at least :data:`ESTIMATE_NAMES` at the control instant of ``obs``; :class:`LatencyKalmanEstimator`
-by default.  A vector env whose rows start episodes at different times needs an estimator with
+start) giving at least :data:`ESTIMATE_NAMES` at the control instant of ``obs``, such as
+:class:`LatencyKalmanEstimator`; or a :class:`~agents.control.estimation.FieldEstimator` (the default), whose
+prediction to the instant the command acts replaces the bridge over the dead time.  A vector env whose rows start episodes at different times needs an estimator with
 ``reset_rows(rows)`` (a boolean mask) too.  The controller and the default estimator read only the observation
 and the env's documented config (``env.unwrapped.config``), never ``info`` or the episode's drawn values.
 """
@@ -72,6 +96,8 @@ from crane_env.envs.kernel import lag_segment as _lag_segment  # the env's drive
 from crane_env.envs.spec import QUANTITY_INDEX, decode_observation
 
 from .controllers import Controller
+from .estimation import FieldEstimator, trapezoid
+from .mpc_time import TimeOptimalPlanner
 
 __all__ = ["DEFAULT_POSITION_SCALE", "DEFAULT_STAGE_STEPS", "DEFAULT_SWING_SCALE", "DEFAULT_WEIGHTS",
            "ESTIMATE_NAMES", "LatencyKalmanEstimator", "MPCController", "drive_coefficients", "hoist_forecast",
@@ -91,6 +117,7 @@ DEFAULT_WEIGHTS = {
     "position": 1.0,
     "swing": 1.0,
     "swing_rate": 1.0,
+    "payload": 0.0,
     "command": 0.1,
     "command_change": 1.0,
     "terminal_position": 10.0,
@@ -105,6 +132,13 @@ DEFAULT_WEIGHTS = {
 DEFAULT_POSITION_SCALE = 0.05
 #: d [m, m/s] of the payload's offset and relative speed penalties: the delivery tolerance.
 DEFAULT_SWING_SCALE = 0.02
+#: The hold (see :class:`MPCController`): entered when the trolley's error [m] and speed [m/s], the payload's
+#: offset [m] and relative speed [m/s] (predicted one dead time ahead) are all within DEFAULT_HOLD_ENTER, left
+#: when one exceeds DEFAULT_HOLD_EXIT.
+DEFAULT_HOLD_ENTER = 0.05
+DEFAULT_HOLD_EXIT = 0.3
+#: LQR weights of the hold's regulator (:class:`agents.control.field_controllers.LQGController`'s arguments).
+DEFAULT_HOLD_WEIGHTS = {"q_position": 10.0, "q_velocity": 1.0}
 #: What an estimator's ``update`` must give, each an (n,) array in SI units at the observation's control instant.
 ESTIMATE_NAMES = ("trolley_position", "trolley_velocity", "drive_acceleration", "swing_angle", "swing_rate",
                   "pendulum_length", "pendulum_rate", "drive_delay", "drive_time_constant")
@@ -545,9 +579,27 @@ class MPCController(Controller):
         position_scale, swing_scale: d [m] of the pseudo-Huber penalties on the trolley's position error and on
             the payload's offset and relative speed (None: plain squares).
         solver: "rti" (one Gauss-Newton quadratic program per step, qpOASES) or "ipopt".
+        estimator: "field" (default: a FieldEstimator of the env's config), "latency" (LatencyKalmanEstimator),
+            a FieldEstimator built on this env's config, or an object of the ``update(obs, last_action)`` protocol.
+        planner: "time_optimal" (default; with a FieldEstimator) or "receding" (the QP on every step).
+        planner_tolerance: the planner's terminal band [m, m/s, m/s^2]; planner_margin: the periods its plan is
+            longer than the shortest.
+        hold, hold_enter, hold_exit, hold_weights: the hold (with a FieldEstimator): on/off, its entry and exit
+            thresholds [m, m/s] and its LQR weights (LQGController's arguments, over :data:`DEFAULT_HOLD_WEIGHTS`).
 
-    Attributes after running: ``solve_times`` (s, one per row and step: the optimisation alone, from its inputs
-    to its result), ``step_times`` (s, one per call of ``predict``: estimate, dead-time bridge and solves),
+    The defaults of the planner and the hold were chosen on LadleCraneField-v0 episodes with the field-suite
+    families' options and seeds of their own (70001000 + 1000 f, one per family, and 71001000 + 1000 f + i, two
+    each of five families; never the suite's seeds >= 2^33), from a handful of settings each: planner_margin 2
+    against 4, hold_enter 0.05 against 0.03, hold_exit 0.3 against 1 (no difference), the hold's swing weights
+    q_swing, q_swing_rate (1e3, 1e2) (LQGController's) against (3e3, 3e2) and (1e4, 1e3).  The stronger ones
+    settled the residual swing of long moves faster on the second set (mean excess 5.6 s against 6.6 s) but
+    chattered on the noisier estimate after random knocks (once run on the suite, (3e3, 3e2): command total
+    variation up by half in its ``mixed`` family and the mean excess 13.5 s against 12.0 s), so the hold keeps
+    LQGController's.
+
+    Attributes after running: ``solve_times`` (s, one per row and step: the step's optimisation alone, from its
+    inputs to its result: the QP, or the planner's linear programs with their set-up, or the hold's LQR command;
+    ``solve_modes`` says which: "qp", "lp", "hold"), ``holding`` (per row: in the hold), ``step_times`` (s, one per call of ``predict``: estimate, dead-time bridge and solves),
     ``solve_failures`` (count of solves whose result was not used: the shifted previous plan was applied),
     ``last_estimate`` (the estimator's last output) and :meth:`planned_trajectory` (a row's last plan).
     The controller keeps its estimator, plans and commands per row of the batch: use one instance per env (or
@@ -560,12 +612,16 @@ class MPCController(Controller):
     state_size = 1  # [steps since the episode start]
     reads = ("target_error", "trolley_position", "trolley_velocity", "swing_angle", "rope_length")
     SOLVERS = ("rti", "ipopt")
+    PLANNERS = ("time_optimal", "receding")
     #: Commands kept for the dead-time bridge (the env's drive keeps as many: crane_env.envs.config.CMD_SLOTS).
     COMMAND_SLOTS = 32
 
     def __init__(self, *, env=None, estimator=None, stage_steps=DEFAULT_STAGE_STEPS, weights=None,
                  position_scale: float | None = DEFAULT_POSITION_SCALE,
-                 swing_scale: float | None = DEFAULT_SWING_SCALE, solver: str = "rti"):
+                 swing_scale: float | None = DEFAULT_SWING_SCALE, solver: str = "rti",
+                 hold: bool = True, hold_enter: float = DEFAULT_HOLD_ENTER, hold_exit: float = DEFAULT_HOLD_EXIT,
+                 hold_weights=None, planner: str = "time_optimal", planner_tolerance: float = 0.005,
+                 planner_margin: int = 2):
         casadi = _import_casadi()
         if env is None:
             raise ValueError("MPCController needs env= (its documented config gives the limits and the sensors)")
@@ -602,7 +658,37 @@ class MPCController(Controller):
         self.forecast_hoist = ("rope_target_error" in self.observed
                                and (config.target_rope_length is not None or config.target_rope_length_range
                                     is not None))
-        self.estimator = LatencyKalmanEstimator(config) if estimator is None else estimator
+        if estimator is None or estimator == "field":
+            estimator = FieldEstimator(config)
+        elif estimator == "latency":
+            estimator = LatencyKalmanEstimator(config)
+        elif isinstance(estimator, str):
+            raise ValueError(f"MPCController.estimator = {estimator!r} must be 'field', 'latency' or an estimator "
+                             "object")
+        if isinstance(estimator, FieldEstimator) and estimator.config is not config:
+            raise ValueError("MPCController.estimator: a FieldEstimator must be built on this env's config")
+        self.estimator = estimator
+        self._field = isinstance(estimator, FieldEstimator)
+        for name, value in (("hold_enter", hold_enter), ("hold_exit", hold_exit)):
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+                raise ValueError(f"MPCController.{name} = {value!r} must be a number > 0 [m, m/s]")
+        if hold_exit < hold_enter:
+            raise ValueError(f"MPCController.hold_exit = {hold_exit!r} must be >= hold_enter = {hold_enter!r}")
+        self.hold_enter, self.hold_exit = float(hold_enter), float(hold_exit)
+        if planner not in self.PLANNERS:
+            raise ValueError(f"MPCController.planner = {planner!r} must be one of {self.PLANNERS}")
+        #: The time-optimal planner (:mod:`agents.control.mpc_time`; None: the receding-horizon QP plans).
+        self.planner = None
+        if planner == "time_optimal" and self._field:
+            self.planner = TimeOptimalPlanner(self.control_dt, self.max_acceleration, self.max_speed,
+                                              config.rail_limits, float(config.params.gravity),
+                                              tolerance=planner_tolerance, margin=planner_margin)
+        #: The regulator of the hold (its LQR gains; None: no hold).
+        self.regulator = None
+        if hold and self._field:
+            from .field_controllers import LQGController
+            self.regulator = LQGController(env=env, estimator=estimator, **{**DEFAULT_HOLD_WEIGHTS,
+                                                                            **(hold_weights or {})})
         self._build(casadi)
         # The previous plan's command at each stage start one control period later (the warm start).
         later = self.stage_starts + self.control_dt + 1e-9
@@ -610,6 +696,9 @@ class MPCController(Controller):
         self._shift[later >= self.horizon] = -1
         self._rows = 0
         self.solve_times: list[float] = []
+        #: What each entry of solve_times timed: "qp" (the receding-horizon QP), "lp" (the time-optimal
+        #: planner's linear programs) or "hold" (the hold's LQR command).
+        self.solve_modes: list[str] = []
         self.step_times: list[float] = []
         self.solve_failures = 0
 
@@ -635,6 +724,7 @@ class MPCController(Controller):
             residuals += [math.sqrt(w["position"] * h) * huber(s[0] - target, self.position_scale),
                           math.sqrt(w["swing"] * h) * huber(length * s[3], self.swing_scale),
                           math.sqrt(w["swing_rate"] * h) * huber(length * s[4], self.swing_scale),
+                          math.sqrt(w["payload"] * h) * huber(s[0] + length * s[3] - target, self.position_scale),
                           math.sqrt(w["command"] * h) * u[k],
                           math.sqrt(w["command_change"]) * (u[k] - (previous if k == 0 else u[k - 1]))]
             speeds.append(s[1])
@@ -716,10 +806,17 @@ class MPCController(Controller):
         self._delays = np.zeros(n)
         self._commands = np.zeros((n, self.COMMAND_SLOTS))  # [row, j]: command of step k - 1 - j [m/s^2]
         self._last_action = np.zeros(n)
-        self.estimator.reset(n)
+        self.holding = np.zeros(n, dtype=bool)
+        self._remaining = np.zeros(n, dtype=int)  # the planner's periods to rest (0: none yet)
+        if self._field:
+            self._est_state = np.zeros((n, self.estimator.state_size))
+        else:
+            self.estimator.reset(n)
 
     def _start_rows(self, starts: np.ndarray) -> None:
-        if np.all(starts):
+        if self._field:
+            pass  # FieldEstimator.start in _act
+        elif np.all(starts):
             self.estimator.reset(self._rows)
         else:
             reset_rows = getattr(self.estimator, "reset_rows", None)
@@ -728,6 +825,8 @@ class MPCController(Controller):
                                  "estimator needs a reset_rows(rows) method for that")
             reset_rows(starts)
         self._plans[starts] = 0.0
+        self.holding[starts] = False
+        self._remaining[starts] = 0
         self._commands[starts] = 0.0
         self._last_action[starts] = 0.0
 
@@ -740,6 +839,75 @@ class MPCController(Controller):
         elif np.any(starts):
             self._start_rows(starts)
         state[starts, 0] = 0.0
+        d = self.decode(obs)
+        rows = self._field_rows(d, starts) if self._field else self._protocol_rows(obs, d, state[:, 0])
+        out = np.empty(n)
+        for i in range(n):
+            hold = self.regulator is not None and self._hold_test(i, rows[i])
+            if self.planner is None:
+                out[i] = self._command(i, rows[i], int(state[i, 0]))
+                if hold:
+                    out[i] = self._hold_command(rows[i])
+            elif hold:
+                t1 = time.perf_counter()
+                out[i] = self._hold_command(rows[i])
+                self._remaining[i] = 0
+                self.solve_times.append(time.perf_counter() - t1)
+                self.solve_modes.append("hold")
+            else:
+                out[i] = self._planned_command(i, rows[i], int(state[i, 0]))
+        action = np.clip(out / self.max_acceleration, -1.0, 1.0).astype(np.float32).astype(np.float64)
+        applied = action * self.max_acceleration  # what the env applies (the float32 action times a_max)
+        self._commands = np.roll(self._commands, 1, axis=1)
+        self._commands[:, 0] = applied
+        if self._field:
+            self.estimator.record_command(self._est_state, applied)
+        self._last_action = action
+        state[:, 0] += 1.0
+        self.step_times.append(time.perf_counter() - t0)
+        return self._last_action.copy()
+
+    # -- the state a row's plan starts from ----------------------------------------------------------------------
+    def _field_rows(self, d: dict, starts: np.ndarray) -> list:
+        """Per row, from the :class:`FieldEstimator`: (model state one identified dead time ahead, the dead time,
+        the identified lag, pendulum lengths and rates at the stage starts and the horizon's end, target)."""
+        fe, es = self.estimator, self._est_state
+        fe.update(es, d, rows=~starts)
+        fe.start(es, starts, d)
+        p = fe.predict(es)
+        now = fe.estimates(es)
+        c = self.config
+        rope_start, rope_target = es[:, fe.blocks["rope_start"]][:, 0], es[:, fe.blocks["rope_target"]][:, 0]
+        step = es[:, fe.blocks["step"]][:, 0]
+        times = np.concatenate([self.stage_starts, [self.horizon]])
+        rows, rope_rate = [], np.zeros(es.shape[0])
+        for i in range(es.shape[0]):
+            delay = float(p.horizon[i])
+            t_now = float(step[i]) * self.control_dt
+            if fe.hoisting:
+                rope_rate[i] = trapezoid(t_now - c.hoist_start_time, rope_start[i], rope_target[i],
+                                         c.hoist_max_speed, c.hoist_max_acceleration)[1]
+                lr = [trapezoid(t_now + delay + t - c.hoist_start_time, rope_start[i], rope_target[i],
+                                c.hoist_max_speed, c.hoist_max_acceleration) for t in times]
+                lengths = np.array([v[0] for v in lr]) + float(p.offset[i])
+                rates = np.array([v[1] for v in lr])
+            else:
+                lengths, rates = np.full(times.size, float(p.length[i])), np.zeros(times.size)
+            s = (float(p.x[i]), float(p.v[i]), float(p.a[i]), float(p.theta[i]), float(p.omega[i]))
+            hoist = ((t_now + delay, float(rope_start[i]), float(rope_target[i]), float(p.offset[i]))
+                     if fe.hoisting else float(p.length[i]))
+            rows.append((s, delay, float(p.T[i]), lengths, rates, float(p.target[i]), hoist))
+        self.last_estimate = {
+            "trolley_position": now["x"], "trolley_velocity": now["v"], "drive_acceleration": now["drive_acceleration"],
+            "swing_angle": now["swing_angle"], "swing_rate": now["swing_rate"],
+            "pendulum_length": now["pendulum_length"], "pendulum_rate": rope_rate, "drive_delay": now["drive_delay"],
+            "drive_time_constant": now["drive_time_constant"], "pendulum_length_offset": now["length_offset"]}
+        return rows
+
+    def _protocol_rows(self, obs, d: dict, steps) -> list:
+        """Per row, from an estimator of the ``update(obs, last_action)`` protocol: as :meth:`_field_rows`, the
+        dead time bridged with the commands kept here and the hoist forecast from the estimated rope."""
+        n = obs.shape[0]
         est = self.estimator.update(obs, self._last_action.copy())
         self.last_estimate = est
         missing = [k for k in ESTIMATE_NAMES if k not in est]
@@ -747,19 +915,22 @@ class MPCController(Controller):
             raise ValueError(f"MPCController: the estimator's update gave no {', '.join(missing)} (needs "
                              f"{', '.join(ESTIMATE_NAMES)})")
         est = {k: np.broadcast_to(np.asarray(est[k], dtype=float).reshape(-1), (n,)) for k in ESTIMATE_NAMES}
-        d = self.decode(obs)
         target = d["trolley_position"] + d["target_error"]
         rope_target = (est["pendulum_length"] + d["rope_target_error"]) if self.forecast_hoist else None
-        out = np.empty(n)
+        times = np.concatenate([self.stage_starts, [self.horizon]])
+        rows = []
         for i in range(n):
-            out[i] = self._command(i, {k: float(v[i]) for k, v in est.items()}, float(target[i]),
-                                   None if rope_target is None else float(rope_target[i]), int(state[i, 0]))
-        self._commands = np.roll(self._commands, 1, axis=1)
-        self._commands[:, 0] = out
-        self._last_action = out / self.max_acceleration
-        state[:, 0] += 1.0
-        self.step_times.append(time.perf_counter() - t0)
-        return self._last_action.copy()
+            e = {k: float(v[i]) for k, v in est.items()}
+            s, length, rate, delay = self.bridged_state(i, e)
+            if rope_target is None:
+                lengths, rates = np.full(times.size, length), np.zeros(times.size)
+            else:
+                elapsed = float(steps[i]) * self.control_dt + delay
+                wait = max(self.config.hoist_start_time - elapsed, 0.0)
+                lengths, rates = hoist_forecast(length, rate, float(rope_target[i]), self.config.hoist_max_speed,
+                                                self.config.hoist_max_acceleration, times, start_delay=wait)
+            rows.append((s, delay, max(e["drive_time_constant"], 0.0), lengths, rates, float(target[i])))
+        return rows
 
     # -- one row's command ---------------------------------------------------------------------------------------
     def bridged_state(self, i: int, est: dict) -> tuple:
@@ -779,33 +950,100 @@ class MPCController(Controller):
             length += rate * h
         return s, length, rate, delay
 
-    def _stage_parameters(self, tc: float, length: float, rate: float, rope_target, elapsed: float):
+    def _hold_test(self, i: int, row: tuple) -> bool:
+        """Is row ``i`` in the hold (updated): it enters when the predicted trolley error and speed and the payload's
+        offset and relative speed are all within hold_enter, leaves when one exceeds hold_exit."""
+        (x, v, a, th, om), _, tc, lengths, _, target = row[:6]
+        length = float(lengths[0])
+        worst = max(abs(x - target), abs(v + tc * a), abs(length * th), abs(length * om))
+        self.holding[i] = worst <= (self.hold_exit if self.holding[i] else self.hold_enter)
+        return bool(self.holding[i])
+
+    def _hold_command(self, row: tuple) -> float:
+        """The hold's command [m/s^2]: LQR (the regulator's gain for the identified length and lag) on the state
+        predicted one dead time ahead, saturated, and cut so that w = v + T a stays within v_max."""
+        (x, v, a, th, om), _, tc, lengths, _, target = row[:6]
+        k = self.regulator.gain(float(lengths[0]), tc)
+        u = -float(k @ np.array([x - target, v, a, th, om]))
+        u = min(max(u, -self.max_acceleration), self.max_acceleration)
+        w, dt = v + tc * a, self.control_dt
+        return min(max(u, (-self.max_speed - w) / dt), (self.max_speed - w) / dt)
+
+    def pendulum_schedule(self, hoist, times):
+        """Pendulum lengths [m] and rates [m/s] at ``times`` [s from the plan's start] for a row's ``hoist``
+        (:meth:`_field_rows`: the plan's start time, rope start and target lengths and the identified offset, or
+        the constant length)."""
+        times = np.asarray(times, dtype=float)
+        if not isinstance(hoist, tuple):
+            return np.full(times.size, float(hoist)), np.zeros(times.size)
+        t0, start, end, offset = hoist
+        c = self.config
+        lr = np.array([trapezoid(t0 + t - c.hoist_start_time, start, end, c.hoist_max_speed,
+                                 c.hoist_max_acceleration) for t in times])
+        return lr[:, 0] + offset, lr[:, 1]
+
+    def _planned_command(self, i: int, row: tuple, step: int) -> float:
+        """Row ``i``'s command [m/s^2] from the time-optimal planner (the receding-horizon QP where it finds no
+        plan within its longest)."""
+        t0 = time.perf_counter()
+        pl = self.planner
+        (x, v, a, th, om), delay, tc, _, _, target, hoist = row
+        self._delays[i] = delay
+        guess = int(self._remaining[i]) - 1 if self._remaining[i] > 0 else None
+        if guess is None:
+            n_cap = pl.plan_length_bound(x - target)
+        else:
+            n_cap = min(guess + 30, pl.max_steps)
+        n_all = n_cap + pl.margin
+        lengths, rates = self.pendulum_schedule(hoist, (np.arange(n_all) + 0.5) * self.control_dt)
+        a_k, b_k = pl.models(lengths, rates, tc)
+        s0 = np.array([x - target, v, a, th, om])
+
+        def ok(k):
+            return pl.feasible(a_k, b_k, s0, k, lengths[max(k - 1, 0)])
+
+        previous = float(self._commands[i, 0])
+        plan, n = None, None
+        if guess is not None and guess >= 1:  # the last plan's time less one period: usually still feasible
+            plan = pl.smooth_plan(a_k, b_k, s0, guess + pl.margin, lengths[guess + pl.margin - 1], previous)
+            if plan is not None:
+                n = guess
+                if step % pl.shrink_every == 0 and guess > 1 and ok(guess - 1):
+                    n = guess - 1
+        if plan is None:
+            n = pl.shortest(ok, guess, n_cap, n_min=pl.rigid_periods(x - target) - 1)
+            if n is not None:
+                m = n + pl.margin
+                plan = pl.smooth_plan(a_k, b_k, s0, m, lengths[m - 1], previous)
+        self.solve_times.append(time.perf_counter() - t0)
+        self.solve_modes.append("lp")
+        if plan is None:
+            self._remaining[i] = 0
+            return self._command(i, row, step)
+        self._remaining[i] = n
+        return float(np.clip(plan[0], -self.max_acceleration, self.max_acceleration))
+
+    def _stage_parameters(self, tc: float, lengths: np.ndarray, rates: np.ndarray):
         """(N, 8) per-stage parameters: drive coefficients for T = ``tc``, then the pendulum length, rate and
-        acceleration at each stage start."""
+        acceleration at each stage start (from ``lengths`` and ``rates`` at the stage starts and the horizon's
+        end)."""
         h = self.stage_durations
         coef = np.stack(drive_coefficients(h, tc), axis=1)
-        times = np.concatenate([self.stage_starts, [self.horizon]])
-        if rope_target is None:
-            lengths, rates = np.full(times.size, length), np.zeros(times.size)
-        else:
-            wait = max(self.config.hoist_start_time - elapsed, 0.0)
-            lengths, rates = hoist_forecast(length, rate, rope_target, self.config.hoist_max_speed,
-                                            self.config.hoist_max_acceleration, times, start_delay=wait)
         accel = np.diff(rates) / h
         return np.concatenate([coef, np.stack([lengths[:-1], rates[:-1], accel], axis=1)], axis=1)
 
-    def _command(self, i: int, est: dict, target: float, rope_target, step: int) -> float:
-        """Row ``i``'s command [m/s^2] for this control step."""
-        s, length, rate, delay = self.bridged_state(i, est)
+    def _command(self, i: int, row: tuple, step: int) -> float:
+        """Row ``i``'s command [m/s^2] for this control step from its ``row`` of :meth:`_field_rows`."""
+        s, delay, tc, lengths, rates, target = row[:6]
         self._delays[i] = delay
-        elapsed = step * self.control_dt + delay
-        stages = self._stage_parameters(est["drive_time_constant"], length, rate, rope_target, elapsed)
+        stages = self._stage_parameters(tc, lengths, rates)
         params = np.concatenate([s, [target, self._commands[i, 0]], stages.ravel()])
         old = self._plans[i]
         guess = np.where(self._shift >= 0, old[np.maximum(self._shift, 0)], 0.0)
         t0 = time.perf_counter()
         plan, _, _, ok = self._optimise(guess, params)
         self.solve_times.append(time.perf_counter() - t0)
+        self.solve_modes.append("qp")
         if not ok:
             self.solve_failures += 1
             plan = guess
