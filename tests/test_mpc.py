@@ -291,6 +291,35 @@ def test_the_planner_finds_the_shortest_swing_free_move_of_its_model():
     assert np.all(np.abs(s * [1, 1, 1, 7.8, 7.8]) <= 0.005 + 1e-6)
 
 
+def test_the_planner_keeps_the_trolley_within_the_rails_when_told_the_target():
+    """Parked at the rail end (the target, 26.25 m) with the payload swinging 0.05 rad: the fastest plan that
+    stills it without the rails moves the trolley past the rail; with ``target=`` every checkpoint's position
+    stays within the rail, and the plan still ends in the band, no sooner than the free one."""
+    rail = 26.25
+    pl = TimeOptimalPlanner(0.1, 0.5, 1.2, (2.25, rail), G, tolerance=0.005)
+    n_max = 150
+    a, b = pl.models(np.full(n_max, 6.0), np.zeros(n_max), 0.3)
+    s0 = np.array([0.0, 0.0, 0.0, 0.05, 0.0])
+
+    def run(u, m):
+        s, x = s0.copy(), []
+        for k in range(m):
+            s = a[k] @ s + b[k] * u[k]
+            x.append(s[0] + rail)
+        return np.array(x), s
+
+    free = pl.shortest(lambda k: pl.feasible(a, b, s0, k, 6.0), None, n_max)
+    railed = pl.shortest(lambda k: pl.feasible(a, b, s0, k, 6.0, target=rail), None, n_max)
+    assert free is not None and railed is not None and railed >= free
+    x_free, _ = run(pl.smooth_plan(a, b, s0, free + 2, 6.0, 0.0), free + 2)
+    assert x_free.max() > rail + 0.01
+    u = pl.smooth_plan(a, b, s0, railed + 2, 6.0, 0.0, target=rail)
+    _, checks, _, _ = pl.condensed(a, b, s0, railed + 2)
+    x, end = run(u, railed + 2)
+    assert np.all(x[checks - 1] <= rail + 1e-3 + 1e-9)
+    assert np.all(np.abs(end * [1, 1, 1, 6.0, 6.0]) <= 0.005 + 1e-6)
+
+
 def test_the_field_estimator_identifies_the_drive_and_the_length_for_the_plan():
     """On a field move with a slow drive (0.2 s dead time, 0.5 s lag) and a 2.5 m length offset, the default
     estimate (FieldEstimator) identifies the dead time within 0.03 s, the lag within 0.1 s and the pendulum

@@ -1000,12 +1000,13 @@ class MPCController(Controller):
         s0 = np.array([x - target, v, a, th, om])
 
         def ok(k):
-            return pl.feasible(a_k, b_k, s0, k, lengths[max(k - 1, 0)])
+            return pl.feasible(a_k, b_k, s0, k, lengths[max(k - 1, 0)], target)
 
         previous = float(self._commands[i, 0])
         plan, n = None, None
         if guess is not None and guess >= 1:  # the last plan's time less one period: usually still feasible
-            plan = pl.smooth_plan(a_k, b_k, s0, guess + pl.margin, lengths[guess + pl.margin - 1], previous)
+            plan = pl.smooth_plan(a_k, b_k, s0, guess + pl.margin, lengths[guess + pl.margin - 1], previous,
+                                  target)
             if plan is not None:
                 n = guess
                 if step % pl.shrink_every == 0 and guess > 1 and ok(guess - 1):
@@ -1014,7 +1015,7 @@ class MPCController(Controller):
             n = pl.shortest(ok, guess, n_cap, n_min=pl.rigid_periods(x - target) - 1)
             if n is not None:
                 m = n + pl.margin
-                plan = pl.smooth_plan(a_k, b_k, s0, m, lengths[m - 1], previous)
+                plan = pl.smooth_plan(a_k, b_k, s0, m, lengths[m - 1], previous, target)
         self.solve_times.append(time.perf_counter() - t0)
         self.solve_modes.append("lp")
         if plan is None:

@@ -20,8 +20,9 @@ problems are dense linear programs (``scipy.optimize.linprog``, HiGHS dual simpl
   (u_-1 the command now acting): the margin leaves the plan room, which it uses for a command that changes
   seldom (a bang-coast-bang with few steps rather than a chattering bang-bang), robust to the estimate's errors.
 
-The rails are not constrained (targets lie within them and the moves are rest to rest; the env's end-limit
-brake stays the backstop).  Per control step the caller (:meth:`MPCController._planned_command`) plans for the
+The rails bound the trolley's position at the same checkpoints when the caller gives the target (``target=``):
+rail_low <= x_k <= rail_high, widened to the start position when an estimate already lies beyond a rail (so that
+noise never makes the plan infeasible); the env's end-limit brake stays the backstop between checkpoints.  Per control step the caller (:meth:`MPCController._planned_command`) plans for the
 last step's N less one period (one linear program, usually feasible), every ``shrink_every`` steps tests one
 period fewer, and searches (:meth:`shortest`: doubling steps, then bisection) only when that plan is infeasible
 (a knock, a changed estimate) or at an episode's start.  N is the planner's estimate of the time to rest.
@@ -133,7 +134,7 @@ class TimeOptimalPlanner:
         checks = np.flatnonzero(np.diff(np.append(block, nb)) != 0) + 1  # the period after each block's last
         return block, checks, f, sens
 
-    def _solve(self, a, b, s0, n, length_end, smooth=False, previous=0.0):
+    def _solve(self, a, b, s0, n, length_end, smooth=False, previous=0.0, target=None):
         """The linear program over the block commands (and, if ``smooth``, t_j >= |u_j - u_j-1| with the cost
         sum t, u_-1 = ``previous``): speed within v_max at the checkpoints, the terminal band at period n.
         Returns (block of each period, commands per block or None when infeasible)."""
@@ -146,6 +147,12 @@ class TimeOptimalPlanner:
         term, fterm = sens[n] * scale[:, None], f[n] * scale
         a_ub = np.vstack([vel, -vel, term, -term])
         b_ub = np.concatenate([self.vmax - fv, self.vmax + fv, tol - fterm, tol + fterm])
+        if target is not None:  # the rails, on e = x - target: low - target <= e_k <= high - target
+            pos, fp = sens[checks, 0, :], f[checks, 0]
+            low = min(self.rails[0] - target, float(s0[0])) - 1e-3
+            high = max(self.rails[1] - target, float(s0[0])) + 1e-3
+            a_ub = np.vstack([a_ub, pos, -pos])
+            b_ub = np.concatenate([b_ub, high - fp, fp - low])
         a_ub[np.abs(a_ub) < 1e-9] = 0.0
         bounds = [(-self.amax, self.amax)] * nb
         cost = np.zeros(nb)
@@ -163,16 +170,17 @@ class TimeOptimalPlanner:
         self.lp_times.append(time.perf_counter() - t0)
         return block, (r.x[:nb] if r.status == 0 else None)
 
-    def feasible(self, a, b, s0, n: int, length_end: float) -> bool:
-        """Can the crane be brought from ``s0`` into the terminal band in ``n`` periods (models ``a``, ``b``)?"""
+    def feasible(self, a, b, s0, n: int, length_end: float, target: float | None = None) -> bool:
+        """Can the crane be brought from ``s0`` into the terminal band in ``n`` periods (models ``a``, ``b``;
+        within the rails when ``target`` [m], the position s0 is relative to, is given)?"""
         if n < 1:
             ln = float(length_end)
             return bool(np.all(np.abs(np.asarray(s0) * [1, 1, 1, ln, ln]) <= self.tolerance))
-        return self._solve(a, b, s0, n, length_end)[1] is not None
+        return self._solve(a, b, s0, n, length_end, target=target)[1] is not None
 
-    def smooth_plan(self, a, b, s0, n: int, length_end: float, previous: float):
+    def smooth_plan(self, a, b, s0, n: int, length_end: float, previous: float, target: float | None = None):
         """The commands (n,) [m/s^2] of least total variation that reach the band in ``n`` periods, or None."""
-        block, u = self._solve(a, b, s0, n, length_end, smooth=True, previous=previous)
+        block, u = self._solve(a, b, s0, n, length_end, smooth=True, previous=previous, target=target)
         return None if u is None else u[block]
 
     def shortest(self, ok, guess: int | None, n_max: int, n_min: int = 0) -> int | None:

@@ -31,34 +31,43 @@ def _pyplot():
 
 
 def plot_done_times(rows, suite, path: Path) -> None:
-    """Horizontal bars: per family, each controller's restricted mean done time [s] (never done = the horizon,
-    hatched when any episode of the family was never done), and the family's mean lower bound as a black tick."""
+    """One row per family: each controller's restricted mean done time [s] (never done = the horizon) as a
+    marker (hollow when an episode of the family was never done), the family's mean lower bound as a black bar.
+    Controllers never done in any scenario are listed in the title, not drawn."""
     plt = _pyplot()
     names = list(dict.fromkeys(r.controller for r in rows))
+    never = [n for n in names if not any(r.done for r in rows if r.controller == n)]
+    drawn = [n for n in names if n not in never]
     families = list(suite.families)
-    fig, ax = plt.subplots(figsize=(10, 0.32 * len(families) * max(len(names), 2) + 1.5))
-    height = 0.8 / max(len(names), 1)
+    fig, ax = plt.subplots(figsize=(12, 0.45 * len(families) + 2.0))
     cmap = plt.get_cmap("tab10")
-    for j, name in enumerate(names):
+    markers = "osD^v<>phX*"
+    spread = 0.6 / max(len(drawn), 1)
+    for j, name in enumerate(drawn):
         for i, family in enumerate(families):
             rs = [r for r in rows if r.controller == name and r.family == family]
             if not rs:
                 continue
             value = restricted_mean([r.done_time for r in rs], [r.horizon for r in rs])
             failed = not all(r.done for r in rs)
-            ax.barh(i + j * height, value, height=height * 0.9, color=cmap(j % 10), hatch="//" if failed else None,
-                    edgecolor="black" if failed else None, linewidth=0.3, label=name if i == 0 else None)
+            y = i - 0.3 + (j + 0.5) * spread
+            ax.plot(value, y, markers[j % len(markers)], ms=6, color=cmap(j % 10),
+                    mfc="none" if failed else cmap(j % 10), label=name if i == 0 else None)
     for i, family in enumerate(families):
         rs = [r for r in rows if r.family == family]
         if rs:
             bound = float(np.mean([r.lower_bound for r in rs if r.controller == rs[0].controller]))
-            ax.plot([bound, bound], [i - 0.5 * height, i + 0.8 - 0.5 * height], color="black", lw=2)
-    ax.set_yticks([i + 0.4 - 0.5 * height for i in range(len(families))], families)
-    ax.invert_yaxis()
-    ax.set_xlabel("restricted mean done time [s] (never done = horizon; hatched: some never done; "
-                  "black: mean lower bound)")
-    ax.set_title(f"Done time per family: suite {suite.label()}", fontsize=9)
-    ax.legend(loc="lower right", fontsize=8)
+            ax.plot([bound, bound], [i - 0.4, i + 0.4], color="black", lw=2)
+    ax.set_yticks(range(len(families)), families)
+    ax.set_ylim(len(families) - 0.5, -0.5)
+    ax.set_xlabel("restricted mean done time [s] (never done = horizon; hollow: some episode never done; "
+                  "black bar: mean lower bound)")
+    title = f"Done time per family: suite {suite.label()}"
+    if never:
+        title += f"\nnever done anywhere (not drawn): {', '.join(never)}"
+    ax.set_title(title, fontsize=8)
+    if drawn:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     ax.grid(axis="x", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
