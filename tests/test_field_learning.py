@@ -187,3 +187,38 @@ def test_the_field_recipes_plan_and_sac_trains_on_the_rival_residual(tmp_path):
     obs, _ = gym.make("LadleCraneField-v0").reset(seed=0)
     action, state = policy.predict(obs)  # a plain call on one raw field observation
     assert action.shape == (1,) and abs(float(action[0])) <= 1.0 and state.shape[0] == 1
+
+
+def test_done_time_reward_charges_every_second_the_move_is_not_done():
+    """DoneTimeReward on LadleCraneField-v0: away from the target every 0.1 s step costs exactly 0.1 (the env's
+    own reward replaced); parked at the target with the payload still and no hoisting, nothing; the episode
+    return is the sum of what it paid."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.learning.vec_wrappers import DoneTimeReward
+
+    def make(options):
+        def thunk():
+            env = Monitor(gym.make("LadleCraneField-v0", knock_rate=0.0, hoist_probability=0.0,
+                                   initial_swing_range=None, initial_swing_rate_range=None,
+                                   episode_time_limit=2.0, terminate_on_delivery=False))
+            env.reset = (lambda reset: (lambda **kw: reset(**{**kw, "options": options})))(env.reset)
+            return env
+        return thunk
+
+    moving = DoneTimeReward(DummyVecEnv([make({"start": 5.0, "target": 20.0})]))
+    moving.seed(0)
+    moving.reset()
+    paid = []
+    for _ in range(20):
+        _, r, d, infos = moving.step(np.zeros((1, 1), np.float32))
+        paid.append(float(r[0]))
+    assert np.allclose(paid, -0.1, atol=1e-6) and d[0]
+    assert infos[0]["episode"]["r"] == pytest.approx(-2.0, abs=1e-5)
+    parked = DoneTimeReward(DummyVecEnv([make({"start": 13.0, "target": 13.0, "initial_swing_angle": 0.0,
+                                              "initial_swing_rate": 0.0})]))
+    parked.seed(0)
+    parked.reset()
+    _, r, _, infos = parked.step(np.zeros((1, 1), np.float32))
+    assert r[0] == 0.0 and infos[0]["reward_done"] == 0.0

@@ -24,7 +24,7 @@ from crane_env.physics.checks import number, positive
 from .features import N_FINE_FEATURES, fine_feature_scales, fine_features
 from .residual_policy import N_INPUTS, _check_scale, compose, make_feedforward, residual_inputs
 
-__all__ = ["BATCHED_EQUIVALENTS", "FineFeatures", "SettleReward", "VecFeedforwardResidual", "VecTargetMix",
+__all__ = ["BATCHED_EQUIVALENTS", "DoneTimeReward", "FineFeatures", "SettleReward", "VecFeedforwardResidual", "VecTargetMix",
            "batched_base"]
 
 #: The batched VecEnv wrapper that ``train.py --vec batched`` uses in place of a per-env ``env_wrapper`` entry
@@ -288,3 +288,49 @@ class SettleReward(VecEnvWrapper):
                 self._prev_time[i] = 0.0
                 self._episode_sum[i] = 0.0
         return obs, rewards.astype(np.float32), dones, infos
+
+
+class DoneTimeReward(VecEnvWrapper):
+    """Training-time reward that is the benchmark's headline: ``-done_cost * dt`` for every control step that
+    ends with the move not done (the benchmark's done test, :func:`agents.evaluation.done.done_mask`, on the true
+    state in ``info``: trolley and payload within 0.02 m of the target and still, the rope at its target length),
+    plus ``keep_env_reward`` times the env's own reward (default 0: replaced) and any ``info["reward_residual"]``
+    a :class:`agents.learning.rival_residual.RivalResidual` below it charged.  An episode's return is thus minus
+    the seconds it was not done (the done time when it stays done), which is what the field suite ranks.  The
+    term is in ``info["reward_done"]`` and the Monitor's episode return is replaced by this reward's sum."""
+
+    def __init__(self, venv, done_cost: float = 1.0, keep_env_reward: float = 0.0):
+        super().__init__(venv)
+        self.done_cost = number("DoneTimeReward", "done_cost", done_cost, low=0.0)
+        self.keep_env_reward = number("DoneTimeReward", "keep_env_reward", keep_env_reward, low=0.0)
+        self._prev_time = np.zeros(self.num_envs)
+        self._episode_sum = np.zeros(self.num_envs)
+
+    def reset(self):
+        self._prev_time[:] = 0.0
+        self._episode_sum[:] = 0.0
+        return self.venv.reset()
+
+    def step_wait(self):
+        from agents.evaluation.done import done_mask, payload_speed
+
+        obs, rewards, dones, infos = self.venv.step_wait()
+        out = np.asarray(rewards, dtype=np.float64) * self.keep_env_reward
+        for i, info in enumerate(infos):
+            t = float(info["time"])
+            dt = t - self._prev_time[i] if t > self._prev_time[i] else t
+            self._prev_time[i] = 0.0 if dones[i] else t
+            speed = payload_speed(info["trolley_velocity"], info["swing_angle"], info["swing_rate"],
+                                  info["pendulum_length"], info["rope_rate"])
+            done = bool(done_mask(info["target"], info["trolley_position"], info["trolley_velocity"],
+                                  info["payload_position"], speed, info["rope_length"] - info["target_rope_length"],
+                                  info["rope_rate"]))
+            term = 0.0 if done else -self.done_cost * dt
+            info["reward_done"] = term
+            out[i] += term + float(info.get("reward_residual", 0.0))
+            self._episode_sum[i] += out[i]
+            if dones[i]:
+                if "episode" in info:
+                    info["episode"]["r"] = float(self._episode_sum[i])
+                self._episode_sum[i] = 0.0
+        return obs, out.astype(np.float32), dones, infos
