@@ -182,7 +182,45 @@ class FineFeatures(VecEnvWrapper):
         return fine_features(obs, **self.scales), rewards, dones, infos
 
 
-class SettleReward(VecEnvWrapper):
+class _RewardTerm(VecEnvWrapper):
+    """A training-time reward term read from ``info``: per step ``keep * r_env + term(info, dt)`` (dt the step's
+    length from ``info["time"]``), and the Monitor's episode return (inside) made the same sum, so that
+    ``ep_rew_mean`` and the evaluation that keeps the best model see the reward that is optimised."""
+
+    keep_env_reward = 1.0
+
+    def __init__(self, venv):
+        super().__init__(venv)
+        self._prev_time = np.zeros(self.num_envs)
+        self._episode_sum = np.zeros(self.num_envs)
+
+    def term(self, info: dict, dt: float) -> float:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def reset(self):
+        self._prev_time[:] = 0.0
+        self._episode_sum[:] = 0.0
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        rewards = np.array(rewards, dtype=np.float64) * self.keep_env_reward
+        for i, info in enumerate(infos):
+            t = info["time"]
+            term = self.term(info, t - self._prev_time[i])
+            rewards[i] += term
+            self._episode_sum[i] += term
+            self._prev_time[i] = t
+            if dones[i]:
+                if "episode" in info:
+                    info["episode"] = dict(info["episode"], r=self.keep_env_reward * info["episode"]["r"]
+                                           + self._episode_sum[i])
+                self._prev_time[i] = 0.0
+                self._episode_sum[i] = 0.0
+        return obs, rewards.astype(np.float32), dones, infos
+
+
+class SettleReward(_RewardTerm):
     """Training-time reward term: a price on distance to the target and on any swing, down to millimetres,
     and a bonus while settled.  Per control step of length dt it adds
 
@@ -247,8 +285,6 @@ class SettleReward(VecEnvWrapper):
         self.swing_scale = positive(owner, "swing_scale", swing_scale, unit="m")
         self.settle_tolerance = positive(owner, "settle_tolerance", settle_tolerance)
         self.gravity = positive(owner, "gravity", gravity, unit="m/s^2")
-        self._prev_time = np.zeros(self.num_envs)
-        self._episode_sum = np.zeros(self.num_envs)
 
     def term(self, info: dict, dt: float) -> float:
         """The reward term for one step of length ``dt`` that ended in the state described by ``info``."""
@@ -262,75 +298,34 @@ class SettleReward(VecEnvWrapper):
         settled = bool(is_settled(error, info["trolley_velocity"], lp, th, thd, tol, tol))
         gate = (1.0 if self.swing_speed_scale is None
                 else math.exp(-abs(info["trolley_velocity"]) / self.swing_speed_scale))
-        return dt * (self.settle_bonus * settled
+        term = dt * (self.settle_bonus * settled
                      - self.arrive_weight * (err / self.distance_scale + 1.0 - math.exp(-err / self.position_scale))
                      - gate * self.swing_weight * 2.0 * (math.sqrt(1.0 + amp / self.swing_scale) - 1.0))
-
-    def reset(self):
-        self._prev_time[:] = 0.0
-        self._episode_sum[:] = 0.0
-        return self.venv.reset()
-
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        rewards = np.array(rewards, dtype=np.float64)
-        for i, info in enumerate(infos):
-            t = info["time"]
-            term = self.term(info, t - self._prev_time[i])
-            info["reward_settle"] = term
-            rewards[i] += term
-            self._episode_sum[i] += term
-            self._prev_time[i] = t
-            if dones[i]:
-                # Monitor (inside) recorded the env's return; report the return that is optimised.
-                if "episode" in info:
-                    info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._episode_sum[i])
-                self._prev_time[i] = 0.0
-                self._episode_sum[i] = 0.0
-        return obs, rewards.astype(np.float32), dones, infos
+        info["reward_settle"] = term
+        return term
 
 
-class DoneTimeReward(VecEnvWrapper):
+class DoneTimeReward(_RewardTerm):
     """Training-time reward that is the benchmark's headline: ``-done_cost * dt`` for every control step that
     ends with the move not done (the benchmark's done test, :func:`agents.evaluation.done.done_mask`, on the true
     state in ``info``: trolley and payload within 0.02 m of the target and still, the rope at its target length),
     plus ``keep_env_reward`` times the env's own reward (default 0: replaced) and any ``info["reward_residual"]``
     a :class:`agents.learning.rival_residual.RivalResidual` below it charged.  An episode's return is thus minus
     the seconds it was not done (the done time when it stays done), which is what the field suite ranks.  The
-    term is in ``info["reward_done"]`` and the Monitor's episode return is replaced by this reward's sum."""
+    term is in ``info["reward_done"]`` and the Monitor's episode return is this reward's sum."""
 
     def __init__(self, venv, done_cost: float = 1.0, keep_env_reward: float = 0.0):
         super().__init__(venv)
         self.done_cost = number("DoneTimeReward", "done_cost", done_cost, low=0.0)
         self.keep_env_reward = number("DoneTimeReward", "keep_env_reward", keep_env_reward, low=0.0)
-        self._prev_time = np.zeros(self.num_envs)
-        self._episode_sum = np.zeros(self.num_envs)
 
-    def reset(self):
-        self._prev_time[:] = 0.0
-        self._episode_sum[:] = 0.0
-        return self.venv.reset()
-
-    def step_wait(self):
+    def term(self, info: dict, dt: float) -> float:
         from agents.evaluation.done import done_mask, payload_speed
 
-        obs, rewards, dones, infos = self.venv.step_wait()
-        out = np.asarray(rewards, dtype=np.float64) * self.keep_env_reward
-        for i, info in enumerate(infos):
-            t = float(info["time"])
-            dt = t - self._prev_time[i] if t > self._prev_time[i] else t
-            self._prev_time[i] = 0.0 if dones[i] else t
-            speed = payload_speed(info["trolley_velocity"], info["swing_angle"], info["swing_rate"],
-                                  info["pendulum_length"], info["rope_rate"])
-            done = bool(done_mask(info["target"], info["trolley_position"], info["trolley_velocity"],
-                                  info["payload_position"], speed, info["rope_length"] - info["target_rope_length"],
-                                  info["rope_rate"]))
-            term = 0.0 if done else -self.done_cost * dt
-            info["reward_done"] = term
-            out[i] += term + float(info.get("reward_residual", 0.0))
-            self._episode_sum[i] += out[i]
-            if dones[i]:
-                if "episode" in info:
-                    info["episode"]["r"] = float(self._episode_sum[i])
-                self._episode_sum[i] = 0.0
-        return obs, out.astype(np.float32), dones, infos
+        speed = payload_speed(info["trolley_velocity"], info["swing_angle"], info["swing_rate"],
+                              info["pendulum_length"], info["rope_rate"])
+        done = bool(done_mask(info["target"], info["trolley_position"], info["trolley_velocity"],
+                              info["payload_position"], speed, info["rope_length"] - info["target_rope_length"],
+                              info["rope_rate"]))
+        info["reward_done"] = 0.0 if done else -self.done_cost * dt
+        return info["reward_done"] + float(info.get("reward_residual", 0.0))
