@@ -64,9 +64,9 @@ def test_missing_model_file_raises_file_not_found_naming_it(tmp_path):
 
 
 def test_shipped_lists_what_ships():
-    assert SHIPPED == ("ppo", "ppo_direct")
+    assert SHIPPED == ("ppo", "ppo_direct", "ppo_field")
     assert sorted(p.name for p in policies_dir().iterdir() if not p.name.startswith(".")) == \
-        ["ppo.zip", "ppo_direct.zip"]  # one self-describing file each: no .pkl, no .json
+        ["ppo.zip", "ppo_direct.zip", "ppo_field.zip"]  # one self-describing file each: no .pkl, no .json
 
 
 def test_unshipped_name_raises_file_not_found_naming_the_file():
@@ -426,3 +426,22 @@ def test_fine_features_wrapper_transforms_observations_and_terminal_observations
     for _ in range(3):
         obs, _, dones, infos = venv.step(np.ones((1, 1), np.float32))
     assert dones[0] and infos[0]["terminal_observation"].shape == (13,)
+
+
+def test_the_field_candidate_acts_in_a_plain_predict_loop():
+    """agents/policies/ppo_field.zip (issue 12's candidate: a gated residual on zv_fast_lqg, docs/training.md)
+    loads by name, binds to LadleCraneField-v0 and acts in a plain predict(obs) loop with commands in range."""
+    env = gym.make("LadleCraneField-v0")
+    policy = load_policy("ppo_field")
+    policy.bind(env)
+    obs, _ = env.reset(seed=123)
+    actions = []
+    for _ in range(30):
+        action, _ = policy.predict(obs, deterministic=True)
+        actions.append(np.asarray(action, dtype=float).ravel())
+        obs, _, terminated, truncated, _ = env.step(action)
+        assert not (terminated or truncated)
+    actions = np.array(actions)
+    assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
+    assert np.abs(actions).max() > 0.05  # it moves the crane
+    env.close()

@@ -25,7 +25,25 @@ The network sees (:data:`FEATURES`, each group optional, in this order):
 | ``history`` | 2 | the two previous commands sent (fractions of a_max): what is still in the drive's dead time (at most 0.2 s) |
 | ``time`` | 1 | time since the episode start / the episode time limit |
 
-``estimate`` and ``fine`` need a rival with a FieldEstimator (``rival.estimator``, whose state is the first
+With ``gate="band"`` (default None: off) one more input follows, the gate g in [0, 1], and the correction is
+multiplied by it: ``a = clip(u_rival + residual_scale * g * clip(u_rl, -1, 1), -1, 1)``.  g is 0 while the rival's
+estimate says the payload is in the done band and the rival is past its plan (in its regulation / hold phase:
+for a rival with a plan, :class:`~agents.control.field_controllers.TrackingLQGController`, from the plan's end on;
+a rival without one is always in it), and rises smoothly to 1 outside it:
+
+    r = max(|d|, |v|, |l theta|, |l theta'|) / gate_tolerance      (the estimated distance to the target [m],
+        speed [m/s], payload offset [m] and its rate [m/s])
+    g = 1 ("band") or 0 ("after_plan")          before the plan's end
+    g = smoothstep((r - 1) / gate_width)        after it (0 for r <= 1, 1 for r >= 1 + gate_width)
+
+so that a policy cannot disturb a payload the rival already holds still while it waits for the hoist, the camera
+or the 5 s hold.  ``gate="after_plan"`` closes the gate before the plan's end too (g = 0 there): the rival moves
+the payload alone and the policy only helps the regulation (the end of the move, knocks) outside the band.  The
+residual penalty is charged on the correction actually applied (g clip(u_rl)).  The rope is not part of the
+band: the hoist runs on its own, the trolley command cannot hurry it.  The gate is the last network input, so
+the wrapper and the predictor apply the same factor (the plain ``predict(obs)`` loop too).
+
+``estimate`` and ``fine`` (and the gate) need a rival with a FieldEstimator (``rival.estimator``, whose state is the first
 ``estimator.state_size`` columns of the rival's state, as in the LQG controllers).
 
 * :class:`RivalInputs`: one step of the composition for a batch (the rival's command and the network's inputs,
@@ -50,7 +68,7 @@ from crane_env.physics.checks import number
 from ..control.episodes import EpisodeStarts
 from .residual_policy import compose
 
-__all__ = ["DEFAULT_RIVAL", "ESTIMATE_SCALES", "FEATURES", "FEATURE_SIZES", "RivalInputs", "RivalResidual",
+__all__ = ["DEFAULT_RIVAL", "ESTIMATE_SCALES", "FEATURES", "FEATURE_SIZES", "GATES", "RivalInputs", "RivalResidual",
            "RivalResidualPredictor", "crane_env_of", "make_rival"]
 
 #: The default rival: the benchmark's ``zv_fast_lqg``.
@@ -66,6 +84,8 @@ ESTIMATE_SCALES = {"distance": 10.0, "swing_angle": 0.1, "swing_rate": 0.1, "pen
 FINE_SCALES = {"distance": 0.25, "speed": 0.1, "offset": 0.02, "offset_rate": 0.02}
 _HISTORY = FEATURE_SIZES["history"]
 _EXTRA = 1 + _HISTORY  # per-env state after the rival's: [steps since the episode start, last commands ...]
+#: The gates of ``RivalResidual(gate=...)`` (None: no gate).
+GATES = ("band", "after_plan")
 
 
 class _ConfigHolder:
@@ -123,10 +143,13 @@ class RivalInputs:
             object with ``config``).
         controller, controller_kwargs: the rival (:func:`make_rival`).
         features: the feature groups (:data:`FEATURES`; any subset, kept in that order).
+        gate, gate_tolerance, gate_width: the done-band gate (module docstring; None: off).  With a gate the
+            inputs end with its value g, and :meth:`correction` is the correction it lets through.
     """
 
     def __init__(self, env, controller: str | Callable = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
-                 features=FEATURES):
+                 features=FEATURES, gate: str | None = None, gate_tolerance: float = 0.02,
+                 gate_width: float = 1.0):
         unknown = [f for f in features if f not in FEATURES]
         if unknown:
             raise ValueError(f"RivalResidual.features: unknown {unknown}; allowed: {list(FEATURES)}")
@@ -135,6 +158,15 @@ class RivalInputs:
         self.rival = make_rival(env, controller, controller_kwargs)
         self.config = getattr(env, "unwrapped", env).config
         self.estimator = getattr(self.rival, "estimator", None)
+        if gate is not None and gate not in GATES:
+            raise ValueError(f"RivalResidual.gate must be None or one of {list(GATES)}, got {gate!r}")
+        self.gate = gate
+        self.gate_tolerance = number("RivalResidual", "gate_tolerance", gate_tolerance, low=0.0, low_open=True,
+                                     unit="(m, m/s)")
+        self.gate_width = number("RivalResidual", "gate_width", gate_width, low=0.0, low_open=True)
+        if self.gate is not None and self.estimator is None:
+            raise ValueError(f"RivalResidual.gate needs a rival with a FieldEstimator (.estimator); {self.rival!r} "
+                             "has none")
         if self.estimator is None and {"estimate", "fine"} & set(self.features):
             raise ValueError(f"RivalResidual.features 'estimate' and 'fine' need a rival with a FieldEstimator "
                              f"(.estimator); {self.rival!r} has none")
@@ -147,7 +179,7 @@ class RivalInputs:
                              "use a controller with one")
         self.state_size = self.rival_size + _EXTRA
         self.n_obs = len(self.config.observed)
-        self.n_inputs = self.n_obs + sum(FEATURE_SIZES[f] for f in self.features)
+        self.n_inputs = self.n_obs + sum(FEATURE_SIZES[f] for f in self.features) + (self.gate is not None)
         self.max_acceleration = float(self.rival.max_acceleration)
         self.max_speed = float(self.rival.max_speed)
         self.control_dt = float(self.rival.control_dt)
@@ -158,7 +190,8 @@ class RivalInputs:
 
     def inputs(self, obs, state, starts):
         """(u_rival (n,) float64, network inputs (n, n_inputs) float32, new state) for raw observations ``obs``
-        (n, k), the per-env ``state`` (n, state_size) and the episode starts ``starts`` (bool (n,))."""
+        (n, k), the per-env ``state`` (n, state_size) and the episode starts ``starts`` (bool (n,)).  With a gate
+        the inputs' last column is its value (:meth:`gate_values`)."""
         o = np.asarray(obs, dtype=np.float64).reshape(-1, self.n_obs)
         n = o.shape[0]
         state = np.array(state, dtype=np.float64).reshape(n, self.state_size)
@@ -170,19 +203,62 @@ class RivalInputs:
         columns = [o]
         if "rival" in self.features:
             columns.append(u_rival[:, None])
+        est = None
+        if self.estimator is not None and ("estimate" in self.features or "fine" in self.features
+                                           or self.gate is not None):
+            est = self._estimates(o, state)
         if "estimate" in self.features or "fine" in self.features:
-            columns.extend(self._estimate_features(o, state))
+            columns.extend(self._estimate_features(est))
         if "history" in self.features:
             columns.append(state[:, self.rival_size + 1:self.rival_size + 1 + _HISTORY])
         if "time" in self.features:
             columns.append((state[:, self.rival_size] * self.control_dt / self.time_scale)[:, None])
+        if self.gate is not None:
+            columns.append(self._gate(est, state)[:, None])
         return u_rival, np.concatenate(columns, axis=1).astype(np.float32), state
 
-    def _estimate_features(self, o, state) -> list:
+    def _estimates(self, o, state) -> dict:
         es = np.ascontiguousarray(state[:, :self.estimator.state_size])
         est = self.estimator.estimates(es)
         q = self.rival.decode(o)
-        distance = q["trolley_position"] + q["target_error"] - est["x"]  # target - estimated position
+        est["distance"] = q["trolley_position"] + q["target_error"] - est["x"]  # target - estimated position
+        return est
+
+    def past_plan(self, state) -> np.ndarray:
+        """Per env (bool (n,)): whether the rival is past its plan, in its regulation / hold phase (a rival
+        without a plan, one with no ``_plan_end``: always)."""
+        n = state.shape[0]
+        plan_end = getattr(self.rival, "_plan_end", None)
+        index = getattr(self.rival, "_index", None)
+        if plan_end is None or index is None:
+            return np.ones(n, dtype=bool)
+        steps = state[:, index["step"]]
+        ends = np.array([plan_end(state[i]) for i in range(n)])
+        return steps * self.control_dt >= ends
+
+    def _gate(self, est, state) -> np.ndarray:
+        """The gate g (n,) in [0, 1] (module docstring)."""
+        length = est["pendulum_length"]
+        r = np.max(np.abs(np.stack([est["distance"], est["v"], length * est["swing_angle"],
+                                    length * est["swing_rate"]], axis=1)), axis=1) / self.gate_tolerance
+        s = np.clip((r - 1.0) / self.gate_width, 0.0, 1.0)
+        g = s * s * (3.0 - 2.0 * s)
+        return np.where(self.past_plan(state), g, 1.0 if self.gate == "band" else 0.0)
+
+    def gate_values(self, inputs) -> np.ndarray:
+        """The gate's value per env (n,) from network inputs (their last column; ones without a gate)."""
+        x = np.asarray(inputs)
+        if self.gate is None:
+            return np.ones(x.shape[0])
+        return x[:, -1].astype(np.float64)
+
+    def correction(self, inputs, u_rl) -> np.ndarray:
+        """The correction applied, in units of residual_scale: gate * clip(u_rl, -1, 1), (n,) float64."""
+        u = np.clip(np.asarray(u_rl, dtype=np.float64).reshape(-1), -1.0, 1.0)
+        return u if self.gate is None else self.gate_values(inputs) * u
+
+    def _estimate_features(self, est) -> list:
+        distance = est["distance"]
         length = est["pendulum_length"]
         out = []
         if "estimate" in self.features:
@@ -231,7 +307,9 @@ class RivalResidual(VecEnvWrapper):
         features: the network's feature groups after the observation (:data:`FEATURES`).
         residual_scale: the correction's range, a fraction of a_max (default 0.5).
         residual_penalty: a training-time price ``-residual_penalty * clip(u_rl)^2 * dt`` per control step
-            (``info["reward_residual"]``; default 0), added to the Monitor-style episode return too.
+            (``info["reward_residual"]``; default 0), added to the Monitor-style episode return too (with a gate:
+            on the correction applied, g clip(u_rl)).
+        gate, gate_tolerance, gate_width: the done-band gate (module docstring; default None: off).
 
     Observation: ``Box(-inf, inf, (n_inputs,))``; action ``Box(-1, 1, (1,))``, the correction u_rl.  Each info
     carries ``rival_action`` and ``residual_action``; ``info["terminal_observation"]`` the inputs of the
@@ -239,11 +317,13 @@ class RivalResidual(VecEnvWrapper):
     """
 
     def __init__(self, venv, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
-                 features=FEATURES, residual_scale: float = 0.5, residual_penalty: float = 0.0):
+                 features=FEATURES, residual_scale: float = 0.5, residual_penalty: float = 0.0,
+                 gate: str | None = None, gate_tolerance: float = 0.02, gate_width: float = 1.0):
         if venv.action_space.shape != (1,):
             raise ValueError(f"RivalResidual corrects the trolley command only (action shape (1,)), got "
                              f"{venv.action_space.shape}")
-        self.rival_inputs = RivalInputs(crane_env_of(venv), controller, controller_kwargs, features)
+        self.rival_inputs = RivalInputs(crane_env_of(venv), controller, controller_kwargs, features, gate=gate,
+                                        gate_tolerance=gate_tolerance, gate_width=gate_width)
         super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, shape=(self.rival_inputs.n_inputs,),
                                                             dtype=np.float32),
                          action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
@@ -253,6 +333,8 @@ class RivalResidual(VecEnvWrapper):
         self._state = self.rival_inputs.new_state(n)
         self._u_rival = np.zeros(n)
         self._u_rl = np.zeros(n)
+        self._applied = np.zeros(n)
+        self._inputs = np.zeros((n, self.rival_inputs.n_inputs), dtype=np.float32)
         self._penalty_sum = np.zeros(n)
 
     def reset(self):
@@ -261,6 +343,7 @@ class RivalResidual(VecEnvWrapper):
         self._penalty_sum[:] = 0.0
         self._u_rival, inputs, self._state = self.rival_inputs.inputs(obs, self.rival_inputs.new_state(n),
                                                                       np.ones(n, dtype=bool))
+        self._inputs = inputs
         return inputs
 
     def step_async(self, actions) -> None:
@@ -268,7 +351,8 @@ class RivalResidual(VecEnvWrapper):
         if not np.isfinite(u_rl).all():
             raise ValueError(f"RivalResidual: the actions must be finite, got {u_rl.tolist()!r}")
         self._u_rl = u_rl
-        a = compose(self._u_rival, u_rl, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
+        self._applied = self.rival_inputs.correction(self._inputs, u_rl)
+        a = compose(self._u_rival, self._applied, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
         self._state = self.rival_inputs.commit(self._state, a)
         self.venv.step_async(a)
 
@@ -288,9 +372,11 @@ class RivalResidual(VecEnvWrapper):
             info = infos[i]
             info["rival_action"] = float(self._u_rival[i])
             info["residual_action"] = float(self._u_rl[i])
+            if ri.gate is not None:
+                info["residual_gate"] = float(ri.gate_values(self._inputs[i:i + 1])[0])
             if self.residual_penalty > 0.0:
-                clipped = min(1.0, max(-1.0, float(self._u_rl[i])))
-                term = -self.residual_penalty * clipped * clipped * dt
+                applied = float(self._applied[i])
+                term = -self.residual_penalty * applied * applied * dt
                 info["reward_residual"] = term
                 rewards[i] += term
                 self._penalty_sum[i] += term
@@ -304,7 +390,7 @@ class RivalResidual(VecEnvWrapper):
                                    np.ones(done_rows.size, dtype=bool))
             u_rival[done_rows], inputs[done_rows], state[done_rows] = u0, x0, s0
             self._penalty_sum[done_rows] = 0.0
-        self._u_rival, self._state = u_rival, state
+        self._u_rival, self._state, self._inputs = u_rival, state, inputs
         return inputs, rewards.astype(np.float32), dones, infos
 
 
@@ -320,13 +406,16 @@ class RivalResidualPredictor:
         network: ``network(inputs (n, n_inputs) float32, deterministic) -> u_rl (n,) or (n, 1)`` (the trained
             model behind its frozen observation normalisation).
         env: the crane env the rival is built for.
-        controller, controller_kwargs, features, residual_scale: as the RivalResidual it was trained under.
+        controller, controller_kwargs, features, residual_scale, gate, gate_tolerance, gate_width: as the
+            RivalResidual it was trained under.
     """
 
     def __init__(self, network: Callable, env, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
-                 features=FEATURES, residual_scale: float = 0.5):
+                 features=FEATURES, residual_scale: float = 0.5, gate: str | None = None,
+                 gate_tolerance: float = 0.02, gate_width: float = 1.0):
         self.network = network
-        self.rival_inputs = RivalInputs(env, controller, controller_kwargs, features)
+        self.rival_inputs = RivalInputs(env, controller, controller_kwargs, features, gate=gate,
+                                        gate_tolerance=gate_tolerance, gate_width=gate_width)
         self.residual_scale = _check_scale(residual_scale)
         rival = self.rival_inputs.rival
         self._episode_starts = EpisodeStarts(rival.max_speed, rival.control_dt, rival.beam_length,
@@ -337,7 +426,8 @@ class RivalResidualPredictor:
     def for_wrapper(cls, network: Callable, env, wrapper_kwargs: dict) -> RivalResidualPredictor:
         """The predictor of a network trained under ``RivalResidual(**wrapper_kwargs)`` (its recorded arguments;
         the training-time ``residual_penalty`` is left out)."""
-        keep = ("controller", "controller_kwargs", "features", "residual_scale")
+        keep = ("controller", "controller_kwargs", "features", "residual_scale", "gate", "gate_tolerance",
+                "gate_width")
         return cls(network, env, **{k: wrapper_kwargs[k] for k in keep if k in wrapper_kwargs})
 
     def reset(self) -> None:
@@ -367,7 +457,7 @@ class RivalResidualPredictor:
                 starts = starts | np.broadcast_to(np.asarray(episode_start, dtype=bool).reshape(-1), (n,))
         u_rival, inputs, st = ri.inputs(o, st, starts)
         u_rl = np.asarray(self.network(inputs, deterministic), dtype=np.float64).reshape(n)
-        action = compose(u_rival, u_rl, self.residual_scale).astype(np.float32).reshape(n, 1)
+        action = compose(u_rival, ri.correction(inputs, u_rl), self.residual_scale).astype(np.float32).reshape(n, 1)
         st = ri.commit(st, action)
         if plain:
             self._kept = st

@@ -2,6 +2,8 @@
 
 * :class:`FineFeatures`: appends :func:`agents.learning.features.fine_features` to the observation;
 * :class:`SettleReward`: a training-time reward term pricing distance and swing and paying for being settled;
+* :class:`VecEpisodeMix`: training episodes pushed toward chosen difficulties (hoist, knock while parked, slow drive,
+  length offset) at the ends of the env's own ranges, through per-episode reset options;
 * :class:`VecTargetMix`, :class:`VecFeedforwardResidual`: the batched forms of the per-env wrappers
   :class:`agents.learning.wrappers.TargetMix` and :class:`agents.learning.residual_policy.FeedforwardResidual`
   (same observations, rewards and actions for the same seeds: ``tests/test_field_learning_batched.py``), which
@@ -24,8 +26,8 @@ from crane_env.physics.checks import number, positive
 from .features import N_FINE_FEATURES, fine_feature_scales, fine_features
 from .residual_policy import N_INPUTS, _check_scale, compose, make_feedforward, residual_inputs
 
-__all__ = ["BATCHED_EQUIVALENTS", "DoneTimeReward", "FineFeatures", "SettleReward", "VecFeedforwardResidual", "VecTargetMix",
-           "batched_base"]
+__all__ = ["BATCHED_EQUIVALENTS", "DoneTimeReward", "EPISODE_FAMILIES", "FineFeatures", "SettleReward", "VecEpisodeMix",
+           "VecFeedforwardResidual", "VecTargetMix", "batched_base"]
 
 #: The batched VecEnv wrapper that ``train.py --vec batched`` uses in place of a per-env ``env_wrapper`` entry
 #: (class paths; the entry's arguments are passed on unchanged).
@@ -71,6 +73,93 @@ class VecTargetMix(VecEnvWrapper):
                 self._rngs[i] = np.random.default_rng([int(seed), 0x7A16])
             if self._rngs[i].random() < self.p_rail_end:
                 opts.setdefault("target", self.rail_end)
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        return self.venv.step_wait()
+
+
+#: The difficulties :class:`VecEpisodeMix` can push an episode toward.
+EPISODE_FAMILIES = ("hoist", "knock_parked", "drive", "length_offset")
+
+
+class VecEpisodeMix(VecEnvWrapper):
+    """Training episodes weighted toward chosen difficulties: at every reset (autoresets included) an env's
+    episode is, with probability ``p[family]`` (one family per episode at most; the probabilities sum to at most
+    1), pushed to the hard end of the env's own distribution in one respect, the rest drawn from it as usual:
+
+    * ``hoist``: the rope from one end of ``rope_length_range`` to the other end of ``target_rope_length_range``
+      (either way, at random);
+    * ``knock_parked``: one knock (instead of the drawn ones) at a time uniform in ``knock_time`` [s] (after the
+      move, by default), of an impulse uniform in ``knock_impulse`` [N s] (default: the upper half of the env's
+      ``knock_impulse_range``) with a random sign;
+    * ``drive``: the drive's dead time and lag at the top of ``drive_delay_range`` / ``drive_time_constant_range``;
+    * ``length_offset``: the pendulum length offset at the top of ``pendulum_length_offset_range``.
+
+    Each env has its own random stream (``[seed + i, 0xE915]`` at a seeded reset), so the same seeds give the same
+    episodes.  Needs the batched crane VecEnv with adapter resets (train.py builds it so:
+    :attr:`needs_reset_options`).  Observations, rewards and actions are passed through."""
+
+    needs_reset_options = True
+
+    def __init__(self, venv, p: dict | None = None, knock_time=(35.0, 100.0), knock_impulse=None):
+        super().__init__(venv)
+        owner = "VecEpisodeMix"
+        p = dict(p or {})
+        unknown = sorted(set(p) - set(EPISODE_FAMILIES))
+        if unknown:
+            raise ValueError(f"{owner}.p: unknown families {unknown}; known: {list(EPISODE_FAMILIES)}")
+        self.p = {k: number(owner, f"p[{k}]", v, low=0.0, high=1.0) for k, v in p.items()}
+        if sum(self.p.values()) > 1.0 + 1e-12:
+            raise ValueError(f"{owner}.p: the probabilities sum to {sum(self.p.values())} > 1")
+        base = batched_base(venv, owner)
+        self.config = base.venv.config
+        c = self.config
+        lo, hi = (float(x) for x in c.knock_impulse_range)
+        self.knock_impulse = tuple(float(x) for x in (knock_impulse or (0.5 * (lo + hi), hi)))
+        self.knock_time = tuple(float(x) for x in knock_time)
+        for name, pair in (("knock_time", self.knock_time), ("knock_impulse", self.knock_impulse)):
+            if len(pair) != 2 or not (0.0 <= pair[0] <= pair[1]):
+                raise ValueError(f"{owner}.{name} must be a (low, high) pair with 0 <= low <= high, got {pair}")
+        needs = {"hoist": ("rope_length_range", "target_rope_length_range"),
+                 "drive": ("drive_delay_range", "drive_time_constant_range"),
+                 "length_offset": ("pendulum_length_offset_range",)}
+        for family, fields in needs.items():
+            missing = [f for f in fields if self.p.get(family, 0.0) > 0.0 and getattr(c, f) is None]
+            if missing:
+                raise ValueError(f"{owner}: family {family!r} needs the env's {missing} (None here)")
+        self._families = list(self.p)
+        self._cumulative = np.cumsum([self.p[k] for k in self._families])
+        self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
+        self.counts = dict.fromkeys(EPISODE_FAMILIES, 0)
+        base.add_reset_options(self._episode_options)
+
+    def _episode_options(self, rows, seeds, options) -> None:
+        c = self.config
+        for i, seed, opts in zip(rows, seeds, options):
+            if seed is not None:
+                self._rngs[i] = np.random.default_rng([int(seed), 0xE915])
+            rng = self._rngs[i]
+            k = int(np.searchsorted(self._cumulative, rng.random(), side="right"))
+            if k >= len(self._families):
+                continue  # the plain field draw
+            family = self._families[k]
+            self.counts[family] += 1
+            if family == "hoist":
+                up = rng.random() < 0.5
+                opts.setdefault("rope_length", float(c.rope_length_range[1 if up else 0]))
+                opts.setdefault("target_rope_length", float(c.target_rope_length_range[0 if up else 1]))
+            elif family == "knock_parked":
+                t = float(rng.uniform(*self.knock_time))
+                j = float(rng.uniform(*self.knock_impulse)) * (1.0 if rng.random() < 0.5 else -1.0)
+                opts.setdefault("knocks", [[t, j]])
+            elif family == "drive":
+                opts.setdefault("drive_delay", float(c.drive_delay_range[1]))
+                opts.setdefault("drive_time_constant", float(c.drive_time_constant_range[1]))
+            else:
+                opts.setdefault("pendulum_length_offset", float(c.pendulum_length_offset_range[1]))
 
     def reset(self):
         return self.venv.reset()
