@@ -28,6 +28,8 @@ JIT_SOURCES = (
     "physics/equations.py",
     "physics/simulate.py",
     "physics/paper_equations.py",
+    "physics/lanes.py",
+    "physics/trig.py",
     "envs/spec.py",
     "envs/rewards.py",
     "envs/kernel.py",

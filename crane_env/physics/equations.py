@@ -255,13 +255,15 @@ def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gam
         _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, it > 1)
         amax = 0.0
         dmax = 0.0
+        check = 0.0  # NaN or inf if any entry is: max() would drop a NaN
         for i in range(m):
             ddy[i] += delta[i]
             a_abs = abs(ddy[i])
             d_abs = abs(delta[i])
             amax = max(amax, a_abs)
             dmax = max(dmax, d_abs)
-        if not (math.isfinite(amax) and math.isfinite(dmax)):
+            check += a_abs + d_abs
+        if not math.isfinite(check):
             return STATUS_NON_FINITE
         if dmax <= tol * (amax + 1.0):
             newmark_correct(y_pred, dy_pred, ddy, dt, beta, gamma, y, dy)

@@ -220,11 +220,13 @@ def _newton(pk, xc, vc, ac, y_pred, dy_pred, ddy, cx, cv, tol, max_iter, y, dy):
         _lu_solve(jac, piv, rhs, delta)
         amax = 0.0
         dmax = 0.0
+        check = 0.0  # NaN or inf if any entry is: max() would drop a NaN
         for i in range(m):
             ddy[i] += delta[i]
             amax = max(amax, abs(ddy[i]))
             dmax = max(dmax, abs(delta[i]))
-        if not (math.isfinite(amax) and math.isfinite(dmax)):
+            check += abs(ddy[i]) + abs(delta[i])
+        if not math.isfinite(check):
             return -2
         if dmax <= tol * (amax + 1.0):
             for i in range(m):

@@ -1,0 +1,176 @@
+"""The Newmark substep with the batch innermost (crane_env.physics.lanes) beside today's per-crane substep
+(equations.newmark_substep in a loop over the cranes), in one run: ns per env-substep at B = 256, 1024, 4096, the
+lanes serial and threaded (1 and 2 threads), with the C library's sine/cosine (bit for bit the scalar code) and
+with the inline ``trig.sin_cos``; and how much of each compiled loop is packed SIMD (counts of packed vs scalar
+double-precision instructions in its assembly).  Prints everything; writes docs/lanes.md only when asked.
+
+    .venv/bin/python benchmarks/bench_lanes.py                  # print only
+    .venv/bin/python benchmarks/bench_lanes.py --out docs/lanes.md   # the committed figures
+    .venv/bin/python benchmarks/bench_lanes.py --quick          # shorter timings
+
+Same cranes, same inputs (lanes.sample_cranes: mixed linear/nonlinear swing, with and without cabin, half of
+them hoisting, a force on the payload), 20 substeps per timed call, best of ``--repeats``; the machine is shared,
+so the ratios measured side by side are the figures to read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from crane_env.physics import lanes
+
+BATCHES = (256, 1024, 4096)
+NEWMARK = (0.02, 0.25, 0.5, 1e-10, 25)
+N_MODES = 5
+
+
+def instruction_mix(dispatcher) -> tuple[int, int]:
+    """(packed, scalar) double-precision arithmetic/move instructions in the compiled code of ``dispatcher``
+    (compiled afresh from its Python source for its signatures: numba shows no assembly for cached code)."""
+    options = {k: v for k, v in dispatcher.targetoptions.items() if k != "cache"}
+    fresh = numba.njit(**options)(dispatcher.py_func)
+    for sig in dispatcher.signatures:
+        fresh.compile(sig)
+    asm = "\n".join(fresh.inspect_asm(sig) for sig in fresh.signatures)
+    ops = collections.Counter(m.group(1) for m in re.finditer(r"^\s+(v\w+)\s", asm, re.M))
+    packed = sum(v for k, v in ops.items() if k.endswith("pd"))
+    scalar = sum(v for k, v in ops.items() if k.endswith("sd"))
+    return packed, scalar
+
+
+_REMARKS_CHILD = r"""
+import llvmlite.binding as llvm
+llvm.set_option("", "-pass-remarks=loop-vectorize")
+llvm.set_option("", "-pass-remarks-missed=loop-vectorize")
+import numba
+from crane_env.physics import lanes
+chunks = lanes.chunk_arrays(4, 5)
+fresh = numba.njit(error_model="numpy", debug=True)(lanes._run_serial.py_func)
+fresh(chunks[0], chunks[1], 5, 4, 0.02, 0.25, 0.5, 1e-10, 25, 1, True, True)
+"""
+
+
+def vectoriser_remarks() -> collections.Counter:
+    """LLVM's loop-vectoriser remarks on the lanes' loops (``lanes.py`` lines), compiled afresh in a child process
+    with debug line information: how many loops were vectorised and why the others were not."""
+    child = subprocess.run([sys.executable, "-c", _REMARKS_CHILD], capture_output=True, text=True,
+                           env={**os.environ, "NUMBA_CACHE_DIR": tempfile.mkdtemp()})
+    remarks = collections.Counter()
+    for line in child.stderr.splitlines():
+        m = re.search(r"lanes\.py:(\d+):\d+: (.*)$", line)
+        if m:
+            remarks[m.group(2).split(". Use #pragma")[0]] += 1
+    return remarks
+
+
+def best_ns(fn, substeps, batch, repeats) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn(substeps)
+        times.append(time.perf_counter() - t0)
+    return min(times) / substeps / batch * 1e9
+
+
+def measure(batch: int, substeps: int, repeats: int) -> dict[str, float]:
+    pk, inputs, y, dy, ddy, work = lanes.sample_cranes(batch, N_MODES, seed=batch)
+    chunks = lanes.to_chunks(pk, inputs, y, dy, ddy, N_MODES)
+    iters = np.zeros(batch, dtype=np.int64)
+    threads = numba.config.NUMBA_NUM_THREADS
+
+    def scalar(k):
+        lanes.scalar_substeps(pk, inputs, y, dy, ddy, work, *NEWMARK, k, False, iters)
+
+    def lane(fast, parallel, n_threads=1):
+        def run(k):
+            numba.set_num_threads(n_threads)
+            lanes.run_substeps(chunks, N_MODES, batch, *NEWMARK, k, False, parallel, fast)
+        return run
+
+    cases = {"scalar (today's substep, per crane)": scalar,
+             "lanes, libm sin/cos, serial": lane(False, False),
+             "lanes, inline sin_cos, serial": lane(True, False),
+             "lanes, inline sin_cos, threads: 1": lane(True, True, 1)}
+    if threads >= 2:
+        cases["lanes, inline sin_cos, threads: 2"] = lane(True, True, 2)
+    for fn in cases.values():  # compile and warm
+        fn(1)
+    out = {name: best_ns(fn, substeps, batch, repeats) for name, fn in cases.items()}
+    numba.set_num_threads(threads)
+    out["mean Newton iterations"] = float(np.mean(iters))
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, help="write the report (markdown) here, e.g. docs/lanes.md")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, shorter timings")
+    ap.add_argument("--repeats", type=int, default=None)
+    args = ap.parse_args(argv)
+    repeats = args.repeats or (3 if args.quick else 7)
+    substeps = 5 if args.quick else 20
+    lines: list[str] = []
+
+    def say(text=""):
+        print(text, flush=True)
+        lines.append(text)
+
+    load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    say("<!-- generated by benchmarks/bench_lanes.py; do not edit by hand -->")
+    say("# The Newmark substep with the batch innermost (`crane_env.physics.lanes`)")
+    say()
+    say(f"Generated by `benchmarks/bench_lanes.py` on {time.strftime('%Y-%m-%d %H:%M')}: {platform.machine()}, "
+        f"{os.cpu_count()} cores, Python {sys.version.split()[0]}, numpy {np.__version__}, numba {numba.__version__}."
+        f"  Load average at start: {load[0]:.2f}, {load[1]:.2f}, {load[2]:.2f}.  N = {N_MODES} modes, "
+        f"{lanes.LANES} lanes per chunk; best of {repeats} calls of {substeps} substeps.")
+    say()
+    results = {b: measure(b, substeps, repeats) for b in BATCHES}
+    names = [k for k in results[BATCHES[0]] if k != "mean Newton iterations"]
+    say("| ns per env-substep | " + " | ".join(f"B = {b}" for b in BATCHES) + " |")
+    say("|---|" + "---|" * len(BATCHES))
+    for name in names:
+        say(f"| {name} | " + " | ".join(f"{results[b][name]:.0f}" for b in BATCHES) + " |")
+    say("| mean Newton iterations per substep | "
+        + " | ".join(f"{results[b]['mean Newton iterations']:.2f}" for b in BATCHES) + " |")
+    say()
+    base = "scalar (today's substep, per crane)"
+    for name in names[1:]:
+        ratios = ", ".join(f"{results[b][base] / results[b][name]:.2f}x" for b in BATCHES)
+        say(f"- {name}: {ratios} faster than the scalar substep (B = {', '.join(map(str, BATCHES))}).")
+    say()
+    say("Instruction mix of the compiled code (double-precision `v...pd` packed vs `v...sd` scalar instructions in "
+        "the assembly; the scalar driver is today's per-crane code):")
+    say()
+    say("| compiled function | packed | scalar |")
+    say("|---|---|---|")
+    for label, dispatcher in (("lanes serial (`_run_serial`, both sin/cos variants)", lanes._run_serial),
+                              ("scalar driver (`scalar_substeps`)", lanes.scalar_substeps)):
+        packed, scalar = instruction_mix(dispatcher)
+        say(f"| {label} | {packed} | {scalar} |")
+    say()
+    say("LLVM's loop-vectoriser remarks on the loops of `lanes.py` (a fresh compilation with line information):")
+    say()
+    for remark, count in sorted(vectoriser_remarks().items(), key=lambda kv: -kv[1]):
+        say(f"- {count} x {remark}")
+    say()
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text("\n".join(lines) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
