@@ -39,7 +39,7 @@ N_MODES = 5
 def instruction_mix(dispatcher) -> tuple[int, int]:
     """(packed, scalar) double-precision arithmetic/move instructions in the compiled code of ``dispatcher``
     (compiled afresh from its Python source for its signatures: numba shows no assembly for cached code)."""
-    options = {k: v for k, v in dispatcher.targetoptions.items() if k != "cache"}
+    options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("cache", "nopython")}
     fresh = numba.njit(**options)(dispatcher.py_func)
     for sig in dispatcher.signatures:
         fresh.compile(sig)
