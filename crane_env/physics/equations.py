@@ -189,8 +189,20 @@ def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx
         dy0 += pk[D0 + i] * y0
         da += pk[D0 + i] * ya
         dd += pk[D0 + i] * yd
-    r_th = res[n]
-    r_r = res[n + 1]
+    c_a, c_d, d_th, d_r = coupled_corrections(mt, md, sq, st_eff, jtt, jrr, res[n], res[n + 1], ey0, ea, ed, dy0,
+                                              da, dd)
+    delta[n] = d_th
+    delta[n + 1] = d_r
+    for i in range(n):
+        delta[i] = (-res[i] - work[i] * c_a - pk[D0 + i] * c_d) * work[4 * n + i]
+
+
+@cached_njit(inline="always")
+def coupled_corrections(mt, md, sq, st_eff, jtt, jrr, r_th, r_r, ey0, ea, ed, dy0, da, dd):
+    """The 2x2 heart of the structured solve (shared with the lane form, ``physics.lanes``): from the sums over
+    the modes of e_i, phi_i and d_i against the diagonal solves (ey0, ea, ed, dy0, da, dd), the swing and cabin rows'
+    residuals r_th, r_r and pivots jtt, jrr, returns (c_a, c_d, delta theta'', delta r''), where every modal
+    correction is (-R_i - phi_i c_a - d_i c_d) / Dg_i."""
     a1 = mt + sq * st_eff / jtt
     b1 = -sq * r_th / jtt
     a2 = md * (1.0 - md / jrr)
@@ -204,12 +216,7 @@ def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx
     det = m11 * m22 - m12 * m21
     s_proj = (f1 * m22 - m12 * f2) / det
     t_proj = (m11 * f2 - m21 * f1) / det
-    c_a = a1 * s_proj + b1
-    c_d = a2 * t_proj + b2
-    for i in range(n):
-        delta[i] = (-res[i] - work[i] * c_a - pk[D0 + i] * c_d) * work[4 * n + i]
-    delta[n] = (-r_th + st_eff * s_proj) / jtt
-    delta[n + 1] = (-r_r - md * t_proj) / jrr
+    return a1 * s_proj + b1, a2 * t_proj + b2, (-r_th + st_eff * s_proj) / jtt, (-r_r - md * t_proj) / jrr
 
 
 @cached_njit(inline="always")

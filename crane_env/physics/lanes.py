@@ -50,6 +50,7 @@ from .params import CraneParams
 from .equations import (
     STATUS_NON_FINITE,
     STATUS_NOT_CONVERGED,
+    coupled_corrections,
     initial_acceleration,
     newmark_substep,
     static_state,
@@ -327,23 +328,13 @@ def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
         ed = S[_U(bs + R_ED * LANES + j)]
         da = S[_U(bs + R_DA * LANES + j)]
         dd = S[_U(bs + R_DD * LANES + j)]
-        a1 = mt + sq * st_eff / jtt
-        b1 = -sq * r_th / jtt
-        a2 = md * (1.0 - md / jrr)
-        b2 = -md * r_r / jrr
-        m11 = 1.0 + ea * a1
-        m12 = ed * a2
-        m21 = da * a1
-        m22 = 1.0 + dd * a2
-        f1 = S[_U(bs + R_EY0 * LANES + j)] - ea * b1 - ed * b2
-        f2 = S[_U(bs + R_DY0 * LANES + j)] - da * b1 - dd * b2
-        det = m11 * m22 - m12 * m21
-        s_proj = (f1 * m22 - m12 * f2) / det
-        t_proj = (m11 * f2 - m21 * f1) / det
-        S[_U(bs + R_CA * LANES + j)] = a1 * s_proj + b1
-        S[_U(bs + R_CD * LANES + j)] = a2 * t_proj + b2
-        M[_U(bm + DEL + n * LANES + j)] = (-r_th + st_eff * s_proj) / jtt
-        M[_U(bm + DEL + (n + 1) * LANES + j)] = (-r_r - md * t_proj) / jrr
+        c_a, c_d, d_th, d_r = coupled_corrections(mt, md, sq, st_eff, jtt, jrr, r_th, r_r,
+                                                  S[_U(bs + R_EY0 * LANES + j)], ea, ed,
+                                                  S[_U(bs + R_DY0 * LANES + j)], da, dd)
+        S[_U(bs + R_CA * LANES + j)] = c_a
+        S[_U(bs + R_CD * LANES + j)] = c_d
+        M[_U(bm + DEL + n * LANES + j)] = d_th
+        M[_U(bm + DEL + (n + 1) * LANES + j)] = d_r
     for i in range(n):
         for j in range(nl):
             M[_U(bm + DEL + i * LANES + j)] = ((-M[_U(bm + RES + i * LANES + j)]
