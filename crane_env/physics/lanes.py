@@ -167,14 +167,6 @@ def chunk_arrays(batch: int, n_modes: int) -> tuple[np.ndarray, np.ndarray]:
 _U = np.uint64
 
 
-@cached_njit(inline="always")
-def _bounded(n, bs, bm):
-    """n in [1, MAX_MODES] and the chunk offsets in [0, 2^40]: bounds the compiler can see, so that it proves
-    every index non-negative (numba's negative-index wraparound then folds away and the loops vectorise)."""
-    top = 1 << 40
-    return min(max(n, 1), MAX_MODES), min(max(bs, 0), top), min(max(bm, 0), top)
-
-
 # Row offsets (in numbers, i.e. row * LANES) of the trailing arrays, for n modes: compile-time constants when n is.
 @cached_njit(inline="always")
 def _offsets(n):
@@ -192,7 +184,6 @@ def _offsets(n):
 def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
     """Lane form of ``equations._residual_and_solve``: the residual into the ``res`` rows and the Newton
     correction into the ``delta`` rows, for the lanes 0..nl-1 of the chunk at offset ``b``."""
-    n, bs, bm = _bounded(n, bs, bm)
     K0, C0, D0, Y, DY, DDY, PHI, DPHI, DDPHI, E, INV, RES, DEL, _, _ = _offsets(n)
     P = R_P * LANES
     if not cached:  # mode_values at x_c: the angle-addition recurrence, phi' and phi''
@@ -347,7 +338,6 @@ def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
 def initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig=False):
     """Lane form of ``equations.initial_acceleration`` for the lanes whose ``mask`` row is set: their ddy
     becomes the solution of the equations of motion at (y, dy) and the chunk's inputs; other lanes keep ddy."""
-    n, bs, bm = _bounded(n, bs, bm)
     _, _, _, _, _, DDY, _, _, _, _, _, _, DEL, _, _ = _offsets(n)
     m = n + 2
     for i in range(m):
@@ -364,13 +354,22 @@ def initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig=False):
 
 
 @cached_njit(inline="always", error_model="numpy")
+def _correct(M, bm, n, nl, cx, cv):
+    """Lane form of ``newmark.newmark_correct``: y, dy from the predictors and ddy."""
+    _, _, _, Y, DY, DDY, _, _, _, _, _, _, _, YP, DYP = _offsets(n)
+    for i in range(n + 2):
+        for j in range(nl):
+            M[_U(bm + Y + i * LANES + j)] = M[_U(bm + YP + i * LANES + j)] + cx * M[_U(bm + DDY + i * LANES + j)]
+            M[_U(bm + DY + i * LANES + j)] = M[_U(bm + DYP + i * LANES + j)] + cv * M[_U(bm + DDY + i * LANES + j)]
+
+
+@cached_njit(inline="always", error_model="numpy")
 def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, fast_trig=False):
     """Lane form of ``equations.newmark_substep`` for the ``active`` lanes 0..nl-1 of the chunk at offset b: on
     entry (y, dy, ddy) is each lane's state at the start of the substep and the input rows hold the trolley,
     pendulum and force at its end; on return the state at the end, and the ``iterations`` row holds each active
     lane's Newton iterations (or STATUS_NOT_CONVERGED / STATUS_NON_FINITE: that lane's state is then garbage).
     Lanes inactive on entry are left as they are (their arithmetic runs, their results are not kept)."""
-    n, bs, bm = _bounded(n, bs, bm)
     _, _, _, Y, DY, DDY, _, _, _, _, _, _, DEL, YP, DYP = _offsets(n)
     m = n + 2
     c_y = dt * dt * (0.5 - beta)
@@ -389,10 +388,7 @@ def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, f
     for it in range(1, max_iter + 1):
         if left == 0:
             break
-        for i in range(m):
-            for j in range(nl):
-                M[_U(bm + Y + i * LANES + j)] = M[_U(bm + YP + i * LANES + j)] + cx * M[_U(bm + DDY + i * LANES + j)]
-                M[_U(bm + DY + i * LANES + j)] = M[_U(bm + DYP + i * LANES + j)] + cv * M[_U(bm + DDY + i * LANES + j)]
+        _correct(M, bm, n, nl, cx, cv)
         _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, it > 1, fast_trig)
         for j in range(nl):
             S[_U(bs + R_AMAX * LANES + j)] = 0.0
@@ -425,10 +421,7 @@ def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, f
         if S[_U(bs + R_ACTIVE * LANES + j)] > 0.5:  # ran out of iterations
             S[_U(bs + R_ACTIVE * LANES + j)] = 0.0
             S[_U(bs + R_ITERS * LANES + j)] = STATUS_NOT_CONVERGED
-    for i in range(m):
-        for j in range(nl):
-            M[_U(bm + Y + i * LANES + j)] = M[_U(bm + YP + i * LANES + j)] + cx * M[_U(bm + DDY + i * LANES + j)]
-            M[_U(bm + DY + i * LANES + j)] = M[_U(bm + DYP + i * LANES + j)] + cv * M[_U(bm + DDY + i * LANES + j)]
+    _correct(M, bm, n, nl, cx, cv)
 
 
 # ---- drivers over whole batches (tests and benchmarks; the env kernel calls the chunk functions) --------------
