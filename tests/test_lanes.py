@@ -23,6 +23,10 @@ def _assert_same(chunks, y, dy, ddy, iters, n):
 @pytest.mark.parametrize("batch, n, resolve, parallel", [(1, 5, False, False), (45, 5, True, False),
                                                           (70, 3, False, True), (64, 5, True, True)])
 def test_lanes_reproduce_the_scalar_substep_bit_for_bit(batch, n, resolve, parallel):
+    if parallel:  # the vector env's threading layer (numba fixes its layer at the first threaded call)
+        from crane_env.envs.vector_env import select_threading_layer
+
+        select_threading_layer()
     pk, inputs, y, dy, ddy, work = lanes.sample_cranes(batch, n, seed=batch + n)
     chunks = lanes.to_chunks(pk, inputs, y, dy, ddy, n)
     iters = np.zeros(batch, dtype=np.int64)

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..physics.lanes import LANES, chunk_arrays, put_params
 from ..physics.params import packed_size
 from .config import EnvConfig
 from .kernel import (
@@ -64,6 +65,7 @@ from .kernel import (
     S_X,
     env_step_serial,
     failure_name,
+    lane_step_rows,
     sensor_size,
     state_size,
     work_array,
@@ -144,9 +146,21 @@ class CraneBatch:
         self.sensors = np.zeros((size, sensor_size(config.history_length)))
         #: With ``record_substeps``: every substep's outputs of the last step (kernel.TRACE), (size, substeps, k).
         self.trace = np.zeros((size, config.n_substeps if config.record_substeps else 1, TRACE.size))
-        #: The arguments of kernel.env_step_serial / env_step_parallel, in order.
-        self.kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
-                            self.obs, self.out, self.flags, self.work, self.backup, self.sensors, self.trace)
+        #: The chunked step's storage (physics.lanes): the per-crane rows and the per-mode rows of every chunk of
+        #: LANES cranes, and the step's per-lane rows (kernel.LANE_HEAD, kernel.SUBSTEP).  The state rows above stay
+        #: the record of each crane; the step moves y, dy, ddy into the lanes and back.
+        self.lanes = chunk_arrays(size, n)
+        self.lane_steps = np.zeros((self.lanes[0].shape[0], lane_step_rows(config.n_substeps), LANES))
+        #: The arguments of the crane-by-crane kernel.env_step_rows_serial / env_step_rows_parallel, in order.
+        self.row_kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
+                                self.obs, self.out, self.flags, self.work, self.backup, self.sensors, self.trace)
+        #: The arguments of the chunked kernel.env_step_serial / env_step_parallel, in order.
+        self.kernel_args = (*self.row_kernel_args, *self.lanes, self.lane_steps)
+
+    def set_params(self, i: int, packed: np.ndarray) -> None:
+        """Crane i's packed parameters (``CraneParams.packed()``) into its row and its lane."""
+        self.pk[i] = packed
+        put_params(self.lanes[0], self.lanes[1], i, self.pk[i], self.n_modes)
 
     def step(self, kernel=env_step_serial) -> None:
         """One control step of every crane at the commands in ``cmd``."""

@@ -30,7 +30,15 @@ trace       ``TRACE``          with ``record_substeps``: the outputs at the end 
 ==========  =================  ===================================================================================
 
 ``ctrl`` (``CONTROL``: substeps, Newmark settings, Newton tolerance) and ``weights`` (``rewards.WEIGHT_NAMES``)
-are shared by the batch.  Field conditions (docs/field_conditions.md) that are off cost a branch each: with all
+are shared by the batch.
+
+The step (:func:`env_step_serial` / :func:`env_step_parallel`) runs on *chunks* of ``physics.lanes.LANES``
+cranes with the batch innermost: beside the rows above, three arrays of rows of LANES numbers, one lane per crane
+(``CraneBatch.lanes``: the chunk's per-crane and per-mode rows of ``physics.lanes.CHUNK``, with each crane's
+packed parameters put there at its reset; ``CraneBatch.lane_steps``: ``LANE_HEAD`` and one ``SUBSTEP`` block per
+substep end).  The state rows stay each crane's record: a step moves y, dy, ddy into the lanes and back.  The
+single env runs the same step with one lane.  :func:`env_step_rows_serial` is the same step crane by crane
+(today's reference: the same numbers, ``tests/test_chunk_step.py``).  Field conditions (docs/field_conditions.md) that are off cost a branch each: with all
 of them off the step computes exactly the numbers it did before they existed (tests/test_reference.py).
 """
 
@@ -52,8 +60,36 @@ from ..physics.equations import (
     static_state,
     work_size,
 )
+from ..physics.lanes import (
+    LANES,
+    R_AC,
+    R_ACTIVE,
+    R_FP,
+    R_ITERS,
+    R_LP,
+    R_LPD,
+    R_LPDD,
+    R_MASK,
+    R_P,
+    R_VC,
+    R_XC,
+    _U,
+    array_row,
+    initial_acceleration_chunk,
+    newmark_substep_chunk,
+)
 from ..physics.layout import Layout
-from ..physics.params import P_HEADER, P_LB, P_NMODES, P_ROPE, quasi_static_midspan
+from ..physics.params import (
+    P_CABIN,
+    P_G,
+    P_HEADER,
+    P_LB,
+    P_NMODES,
+    P_PAYLOAD,
+    P_ROPE,
+    P_TROLLEY,
+    quasi_static_midspan,
+)
 from .config import CMD_SLOTS, MAX_KNOCKS
 from .rewards import N_TERMS, REWARD_TERMS, reward_terms
 from .spec import N_QUANTITIES, OBS_BOUND, QUANTITY_INDEX, is_settled
@@ -136,13 +172,16 @@ EP_KNOCK_T = EPISODE.index("knock_substep")
 EP_KNOCK_J = EPISODE.index("knock_impulse")
 EP_CMD = EPISODE.index("command_history")
 
-CONTROL = Layout("substeps", "dt", "newmark_beta", "newmark_gamma", "newton_tol", "newton_max_iter")
+CONTROL = Layout("substeps", "dt", "newmark_beta", "newmark_gamma", "newton_tol", "newton_max_iter", "fast_trig")
 C_NSUB = CONTROL.index("substeps")
 C_DT = CONTROL.index("dt")
 C_BETA = CONTROL.index("newmark_beta")
 C_GAMMA = CONTROL.index("newmark_gamma")
 C_TOL = CONTROL.index("newton_tol")
 C_MAXITER = CONTROL.index("newton_max_iter")
+#: 1: the chunked step takes sine and cosine from the inline ``physics.trig.sin_cos`` (within 1 ulp of the C
+#: library's, vectorisable), 0 (today): from the C library, bit for bit the crane-by-crane step.
+C_FAST_TRIG = CONTROL.index("fast_trig")
 
 #: The physical outputs, in SI units (the env's info keys).
 PHYS_NAMES = ("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "swing_angle",
@@ -373,23 +412,30 @@ hoist_move = _trapezoid
 
 # ---- sensors ----------------------------------------------------------------------------------------------------
 @cached_njit(inline="always")
+def _quantity_values(ep, x, v, lp, lpd, th, thd, w, wd, cab, q):
+    """Every observable quantity (spec.QUANTITIES) into ``q`` from the trolley position and speed, the pendulum
+    length and rate, the swing angle and rate, the midspan deflection and its rate and the cabin acceleration."""
+    rope = lp - ep[EP_OFFSET]
+    q[Q_TARGET_ERROR] = ep[EP_TARGET] - x
+    q[Q_X] = x
+    q[Q_V] = v
+    q[Q_TH] = th
+    q[Q_THD] = thd
+    q[Q_W] = w
+    q[Q_WD] = wd
+    q[Q_CAB] = cab
+    q[Q_ROPE] = rope
+    q[Q_ROPE_RATE] = lpd
+    q[Q_ROPE_ERROR] = ep[EP_ROPE_TARGET] - rope
+    q[Q_MASS] = ep[EP_MASS]
+
+
+@cached_njit(inline="always")
 def _quantities(p, n, s, ep, q):
     """The true values of every observable quantity (spec.QUANTITIES) of state row ``s`` into ``q``."""
     y, dy, ddy = _coordinates(s, n + 2)
-    x = s[S_X]
-    rope = s[S_L] - ep[EP_OFFSET]
-    q[Q_TARGET_ERROR] = ep[EP_TARGET] - x
-    q[Q_X] = x
-    q[Q_V] = s[S_V]
-    q[Q_TH] = y[n]
-    q[Q_THD] = dy[n]
-    q[Q_W] = _midspan(n, y)
-    q[Q_WD] = _midspan(n, dy)
-    q[Q_CAB] = _cabin_acceleration(p, n, ddy)
-    q[Q_ROPE] = rope
-    q[Q_ROPE_RATE] = s[S_LD]
-    q[Q_ROPE_ERROR] = ep[EP_ROPE_TARGET] - rope
-    q[Q_MASS] = ep[EP_MASS]
+    _quantity_values(ep, s[S_X], s[S_V], s[S_L], s[S_LD], y[n], dy[n], _midspan(n, y), _midspan(n, dy),
+                     _cabin_acceleration(p, n, ddy), q)
 
 
 @cached_njit(inline="always")
@@ -451,9 +497,64 @@ def _measure(st, ep, g, sens, q):
 
 # ---- one control step -------------------------------------------------------------------------------------------
 @cached_njit(inline="always")
+def _substep_inputs(s, cmd, hoist_cmd, st, ep, g, nsub, dt, drive, hoist_control, auto_hoist, knocks):
+    """The inputs of global substep g of the state row ``s`` (the trolley's acceleration through the drive and
+    its limits, the pendulum length from the hoist's command or the automatic hoist move, the knocks' force per
+    payload mass): returns (a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, whether the acceleration state must
+    be re-solved first).  Updates the drive's state in ``s``; these inputs do not depend on the swing or the beam,
+    so all substeps of a step can be computed before their physics."""
+    x = s[S_X]
+    v = s[S_V]
+    offset = ep[EP_OFFSET]
+    u = _drive(st, ep, s, g, nsub, dt) if drive else cmd
+    a = _limits(u, x, v, dt, st[SET_AMAX], st[SET_VMAX], st[SET_RAIL_LO], st[SET_RAIL_HI])
+    lp = s[S_L]
+    lpd = s[S_LD]
+    if hoist_control:
+        lpdd = _limits(hoist_cmd, lp - offset, lpd, dt, st[SET_HOIST_AMAX], st[SET_HOIST_VMAX],
+                       st[SET_ROPE_LO], st[SET_ROPE_HI])
+        lp_new = lp + lpd * dt + 0.5 * lpdd * dt * dt
+        lp_new = max(min(lp_new, st[SET_ROPE_HI] + offset), st[SET_ROPE_LO] + offset)
+        lpd_new = lpd + lpdd * dt
+    elif auto_hoist:
+        rope_new, lpd_new = _trapezoid(s[S_T] + dt - st[SET_HOIST_T0], ep[EP_ROPE_START], ep[EP_ROPE_TARGET],
+                                       st[SET_HOIST_VMAX], st[SET_HOIST_AMAX])
+        lp_new = rope_new + offset
+        lpdd = (lpd_new - lpd) / dt
+    else:
+        lp_new = lp
+        lpd_new = lpd
+        lpdd = 0.0
+    fp_new = 0.0
+    if knocks and ep[EP_MASS] > 0.0:
+        fp_new = _knock_force(st, ep, g + 1, dt) / ep[EP_MASS]
+    # Re-solve the acceleration state where an input's acceleration jumps (the hoist's by more than its
+    # round-off: l'' is a difference of sampled rates, equal only to round-off within a ramp).
+    resolve = a != s[S_A] or abs(lpdd - s[S_LDD]) > 1e-12 * (abs(lpdd) + 1e-6)
+    x_new = x + v * dt + 0.5 * a * dt * dt
+    v_new = v + a * dt
+    x_new = max(min(x_new, st[SET_RAIL_HI]), st[SET_RAIL_LO])
+    return a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, resolve
+
+
+@cached_njit(inline="always")
+def _step_modes(st, ep, cmd):
+    """Which field conditions a step of this crane uses: (drive, hoist_control, auto_hoist, knocks); records the
+    trolley command in the drive's history."""
+    drive = ep[EP_DRIVE] > 0.5
+    hoist_control = st[SET_HOIST_CONTROL] > 0.5
+    auto_hoist = (not hoist_control) and ep[EP_ROPE_TARGET] != ep[EP_ROPE_START]
+    knocks = ep[EP_KNOCKS] > 0.0
+    if drive:
+        ep[EP_CMD + int(ep[EP_STEP]) % CMD_SLOTS] = cmd
+    return drive, hoist_control, auto_hoist, knocks
+
+
+@cached_njit(inline="always")
 def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
     """Advance the state row ``s`` by the control step's Newmark substeps under the commands (the trolley's through
-    the drive and its limits, the hoist's or the automatic hoist move, the knocks).
+    the drive and its limits, the hoist's or the automatic hoist move, the knocks), crane by crane: the reference
+    of the chunked step (:func:`env_step_serial`), which computes the same numbers.
 
     Returns (status, most Newton iterations of a substep, and over the substeps done: integral of theta^2 dt,
     of (dynamic midspan deflection / 1 mm)^2 dt, of cabin acceleration^2 dt).  On a failure the state is garbage
@@ -466,14 +567,8 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
     max_iter = int(ctrl[C_MAXITER])
     nsub = int(ctrl[C_NSUB])
     step = int(ep[EP_STEP])
-    drive = ep[EP_DRIVE] > 0.5
-    hoist_control = st[SET_HOIST_CONTROL] > 0.5
-    auto_hoist = (not hoist_control) and ep[EP_ROPE_TARGET] != ep[EP_ROPE_START]
-    knocks = ep[EP_KNOCKS] > 0.0
+    drive, hoist_control, auto_hoist, knocks = _step_modes(st, ep, cmd)
     sensors = st[SET_SENSORS] > 0.5
-    offset = ep[EP_OFFSET]
-    if drive:
-        ep[EP_CMD + step % CMD_SLOTS] = cmd
     swing_int = 0.0
     defl_int = 0.0
     cabin_int = 0.0
@@ -482,35 +577,12 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         g = step * nsub + j
         x = s[S_X]
         v = s[S_V]
-        u = _drive(st, ep, s, g, nsub, dt) if drive else cmd
-        a = _limits(u, x, v, dt, st[SET_AMAX], st[SET_VMAX], st[SET_RAIL_LO], st[SET_RAIL_HI])
         lp = s[S_L]
         lpd = s[S_LD]
-        if hoist_control:
-            lpdd = _limits(hoist_cmd, lp - offset, lpd, dt, st[SET_HOIST_AMAX], st[SET_HOIST_VMAX],
-                           st[SET_ROPE_LO], st[SET_ROPE_HI])
-            lp_new = lp + lpd * dt + 0.5 * lpdd * dt * dt
-            lp_new = max(min(lp_new, st[SET_ROPE_HI] + offset), st[SET_ROPE_LO] + offset)
-            lpd_new = lpd + lpdd * dt
-        elif auto_hoist:
-            rope_new, lpd_new = _trapezoid(s[S_T] + dt - st[SET_HOIST_T0], ep[EP_ROPE_START], ep[EP_ROPE_TARGET],
-                                           st[SET_HOIST_VMAX], st[SET_HOIST_AMAX])
-            lp_new = rope_new + offset
-            lpdd = (lpd_new - lpd) / dt
-        else:
-            lp_new = lp
-            lpd_new = lpd
-            lpdd = 0.0
-        fp_new = 0.0
-        if knocks and ep[EP_MASS] > 0.0:
-            fp_new = _knock_force(st, ep, g + 1, dt) / ep[EP_MASS]
-        # Re-solve the acceleration state where an input's acceleration jumps (the hoist's by more than its
-        # round-off: l'' is a difference of sampled rates, equal only to round-off within a ramp).
-        if a != s[S_A] or abs(lpdd - s[S_LDD]) > 1e-12 * (abs(lpdd) + 1e-6):
+        a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, resolve = _substep_inputs(
+            s, cmd, hoist_cmd, st, ep, g, nsub, dt, drive, hoist_control, auto_hoist, knocks)
+        if resolve:
             initial_acceleration(p, x, v, a, lp, lpd, lpdd, s[S_FP], y, dy, ddy, wk)
-        x_new = x + v * dt + 0.5 * a * dt * dt
-        v_new = v + a * dt
-        x_new = max(min(x_new, st[SET_RAIL_HI]), st[SET_RAIL_LO])
         it = newmark_substep(p, x_new, v_new, a, lp_new, lpd_new, lpdd, fp_new, y, dy, ddy, dt, beta, gamma, tol,
                              max_iter, wk)
         if it < 0:
@@ -525,7 +597,8 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         s[S_LDD] = lpdd
         s[S_FP] = fp_new
         th = y[n]
-        wdyn = _midspan(n, y) - quasi_static_midspan(p, n, wk[0:n])
+        w = _midspan(n, y)
+        wdyn = w - quasi_static_midspan(p, n, wk[0:n])
         cab = _cabin_acceleration(p, n, ddy)
         swing_int += th * th * dt
         defl_int += (wdyn * 1e3) * (wdyn * 1e3) * dt
@@ -533,28 +606,28 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         if sensors:
             _record(p, n, s, ep, st, g + 1, sens)
         if st[SET_RECORD] > 0.5:
-            _trace_row(p, n, s, ep, y, dy, wdyn, cab, tr[j])
+            _trace_values(ep, s[S_T], s[S_X], s[S_V], s[S_A], th, dy[n], w, wdyn, cab, s[S_L], s[S_LD], s[S_FP],
+                          tr[j])
     return STATUS_OK, iters_max, swing_int, defl_int, cabin_int
 
 
 @cached_njit(inline="always")
-def _trace_row(p, n, s, ep, y, dy, wdyn, cab, row):
-    """The substep's outputs (``TRACE``) into ``row``."""
-    w = _midspan(n, y)
-    row[0] = s[S_T]
-    row[1] = s[S_X]
-    row[2] = s[S_V]
-    row[3] = s[S_A]
-    row[4] = y[n]
-    row[5] = dy[n]
-    row[6] = s[S_X] + s[S_L] * math.sin(y[n])
+def _trace_values(ep, t, x, v, a, th, thd, w, wdyn, cab, lp, lpd, fp, row):
+    """A substep's outputs (``TRACE``) into ``row``."""
+    row[0] = t
+    row[1] = x
+    row[2] = v
+    row[3] = a
+    row[4] = th
+    row[5] = thd
+    row[6] = x + lp * math.sin(th)
     row[7] = w
     row[8] = w - wdyn
     row[9] = cab
-    row[10] = s[S_L] - ep[EP_OFFSET]
-    row[11] = s[S_L]
-    row[12] = s[S_LD]
-    row[13] = s[S_FP] * ep[EP_MASS]
+    row[10] = lp - ep[EP_OFFSET]
+    row[11] = lp
+    row[12] = lpd
+    row[13] = fp * ep[EP_MASS]
 
 
 @cached_njit(inline="always")
@@ -628,15 +701,29 @@ def _observe(p, n, s, st, ep, nsub, sens, obs):
 
 
 # ---- the step and the reset -------------------------------------------------------------------------------------
+@cached_njit(inline="always")
+def _finish_step(p, n, s, st, ep, ctrl, weights, ph, fl, wk, sens, ob, status, iters, swing_int, defl_int,
+                 cabin_int):
+    """After the substeps of row ``s`` (restored by the caller on a failure): status flag, outputs, the episode's
+    bookkeeping, the reward and its terms, the observation."""
+    failed = status != STATUS_OK
+    fl[F_STATUS] = status
+    _outputs(p, n, s, ep, iters, wk, ph)
+    progress, delivered_now = _episode_step(st, ep, ph, failed, fl)
+    ph[O_REWARD] = reward_terms(weights, progress, ctrl[C_DT] * int(ctrl[C_NSUB]), swing_int, defl_int, cabin_int,
+                                abs(ph[O_XP] - ep[EP_TARGET]), fl[F_TERMINATED] + fl[F_TRUNCATED] > 0,
+                                delivered_now, failed, ph[O_TERMS:O_TERMS + N_TERMS])
+    _observe(p, n, s, st, ep, int(ctrl[C_NSUB]), sens, ob)
+
+
 @cached_njit
 def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                   trace):
+    """One control step of crane b, crane by crane (the reference of the chunked step)."""
     p = pk[b]
     s = state[b]
     st = settings[b]
     ep = episode[b]
-    ph = out[b]
-    fl = flags[b]
     wk = work[b]
     bk = backup[b]
     sens = sensors[b]
@@ -645,34 +732,272 @@ def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out,
         bk[i] = s[i]
     status, iters, swing_int, defl_int, cabin_int = _substeps(p, n, s, cmd[b, 0], cmd[b, 1], st, ep, ctrl, wk, sens,
                                                               trace[b])
-    failed = status != STATUS_OK
-    if failed:
+    if status != STATUS_OK:
         for i in range(s.shape[0]):
             s[i] = bk[i]
-    fl[F_STATUS] = status
-    _outputs(p, n, s, ep, iters, wk, ph)
-    progress, delivered_now = _episode_step(st, ep, ph, failed, fl)
-    ph[O_REWARD] = reward_terms(weights, progress, ctrl[C_DT] * int(ctrl[C_NSUB]), swing_int, defl_int, cabin_int,
-                                abs(ph[O_XP] - ep[EP_TARGET]), fl[F_TERMINATED] + fl[F_TRUNCATED] > 0,
-                                delivered_now, failed, ph[O_TERMS:O_TERMS + N_TERMS])
-    _observe(p, n, s, st, ep, int(ctrl[C_NSUB]), sens, obs[b])
+    _finish_step(p, n, s, st, ep, ctrl, weights, out[b], flags[b], wk, sens, obs[b], status, iters, swing_int,
+                 defl_int, cabin_int)
 
 
 @cached_njit
-def env_step_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors, trace):
-    """Advance every crane of the batch by one control step (serial loop)."""
+def env_step_rows_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                         trace):
+    """Advance every crane of the batch by one control step, crane by crane (the reference of the chunked
+    :func:`env_step_serial`: the same numbers; kept for the tests and the benchmarks)."""
     for b in range(state.shape[0]):
         _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                       trace)
 
 
 @cached_njit(parallel=True)
-def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
-                      trace):
-    """Advance every crane of the batch by one control step (threads over the batch)."""
+def env_step_rows_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                           trace):
+    """:func:`env_step_rows_serial` with threads over the batch."""
     for b in prange(state.shape[0]):
-        _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+        _env_step_one(np.int64(b), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                       trace)
+
+
+# ---- the chunked step: LANES cranes at once, the batch innermost -------------------------------------------------
+#: Per chunk and lane, beside the chunk arrays of ``physics.lanes``: whether the lane is still integrating this
+#: step, its status and the substep it failed at (n_substeps if none), then one block of ``SUBSTEP`` rows per
+#: substep end (block 0: the start of the step).
+LANE_HEAD = Layout("alive", "status", "failed_at")
+SUBSTEP = Layout("time", "trolley_position", "trolley_velocity", "trolley_acceleration", "pendulum_length",
+                 "pendulum_rate", "pendulum_acceleration", "force_per_mass", "resolve", "iterations",
+                 "swing_angle", "swing_rate", "midspan_deflection", "midspan_velocity", "dynamic_midspan",
+                 "cabin_acceleration")
+L_ALIVE = LANE_HEAD.index("alive") * LANES
+L_STATUS = LANE_HEAD.index("status") * LANES
+L_FAILED = LANE_HEAD.index("failed_at") * LANES
+U_T = SUBSTEP.index("time") * LANES
+U_X = SUBSTEP.index("trolley_position") * LANES
+U_V = SUBSTEP.index("trolley_velocity") * LANES
+U_A = SUBSTEP.index("trolley_acceleration") * LANES
+U_L = SUBSTEP.index("pendulum_length") * LANES
+U_LD = SUBSTEP.index("pendulum_rate") * LANES
+U_LDD = SUBSTEP.index("pendulum_acceleration") * LANES
+U_FP = SUBSTEP.index("force_per_mass") * LANES
+U_RESOLVE = SUBSTEP.index("resolve") * LANES
+U_ITERS = SUBSTEP.index("iterations") * LANES
+U_TH = SUBSTEP.index("swing_angle") * LANES
+U_THD = SUBSTEP.index("swing_rate") * LANES
+U_W = SUBSTEP.index("midspan_deflection") * LANES
+U_WD = SUBSTEP.index("midspan_velocity") * LANES
+U_WDYN = SUBSTEP.index("dynamic_midspan") * LANES
+U_CAB = SUBSTEP.index("cabin_acceleration") * LANES
+_BLOCK = SUBSTEP.size * LANES
+_HEAD = LANE_HEAD.size * LANES
+# The chunk rows the step uses (in numbers: row * LANES).
+_XC, _VC, _AC, _LP, _LPD, _LPDD, _FPR = (r * LANES for r in (R_XC, R_VC, R_AC, R_LP, R_LPD, R_LPDD, R_FP))
+_ACTIVE, _ITERS, _MASK = R_ACTIVE * LANES, R_ITERS * LANES, R_MASK * LANES
+_PT, _PP, _PC, _PG = ((R_P + k) * LANES for k in (P_TROLLEY, P_PAYLOAD, P_CABIN, P_G))
+_K0, _D0, _Y, _DY, _DDY, _PHI = (array_row(name) * LANES for name in ("modal_stiffness", "cabin_mode_shape", "y",
+                                                                       "dy", "ddy", "phi"))
+
+
+def lane_step_rows(n_substeps: int) -> int:
+    """Rows per chunk of the chunked step's per-lane array (``LANE_HEAD``, then n_substeps + 1 ``SUBSTEP`` blocks)."""
+    return LANE_HEAD.size + (int(n_substeps) + 1) * SUBSTEP.size
+
+
+@cached_njit(inline="always")
+def _put_block(E, o, j, s):
+    """The substep-end row block at offset o, lane j, from the state row ``s``'s scalars."""
+    E[o + U_T + j] = s[S_T]
+    E[o + U_X + j] = s[S_X]
+    E[o + U_V + j] = s[S_V]
+    E[o + U_A + j] = s[S_A]
+    E[o + U_L + j] = s[S_L]
+    E[o + U_LD + j] = s[S_LD]
+    E[o + U_LDD + j] = s[S_LDD]
+    E[o + U_FP + j] = s[S_FP]
+
+
+@cached_njit(error_model="numpy")
+def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                    trace, S3, M3, E3):
+    """One control step of the cranes of chunk c (lanes j = cranes c * LANES + j): per lane, every substep's
+    inputs (the drive, the limits, the hoist, the knocks do not depend on the swing or the beam); then per
+    substep the acceleration re-solve of the lanes whose input acceleration jumped and the Newton-iterated
+    Newmark substep of the lanes still integrating (``physics.lanes``, every lane bit for bit the scalar code),
+    and the substep's outputs as row loops; then per lane the integrals, the sensors' history, the trace and the
+    step's outputs, reward and observation.  A lane that fails stops where the crane-by-crane step
+    (:func:`_env_step_one`) returns, and gets its state back: the same numbers, crane for crane."""
+    batch = state.shape[0]
+    b0 = c * LANES
+    nl = min(LANES, batch - b0)
+    n = int(pk[b0, P_NMODES])
+    m = n + 2
+    dt = ctrl[C_DT]
+    beta = ctrl[C_BETA]
+    gamma = ctrl[C_GAMMA]
+    tol = ctrl[C_TOL]
+    max_iter = int(ctrl[C_MAXITER])
+    nsub = int(ctrl[C_NSUB])
+    fast_trig = ctrl[C_FAST_TRIG] > 0.5
+    S = S3.reshape(S3.size)
+    M = M3.reshape(M3.size)
+    E = E3.reshape(E3.size)
+    bs = c * S3.shape[1] * LANES
+    bm = c * M3.shape[1] * LANES
+    be = c * E3.shape[1] * LANES
+    # ---- per lane: the state into the lanes, every substep's inputs
+    for j in range(nl):
+        b = b0 + j
+        s = state[b]
+        st = settings[b]
+        ep = episode[b]
+        bk = backup[b]
+        for i in range(s.shape[0]):
+            bk[i] = s[i]
+        for i in range(m):
+            M[bm + _Y + i * LANES + j] = s[S_Y + i]
+            M[bm + _DY + i * LANES + j] = s[S_Y + m + i]
+            M[bm + _DDY + i * LANES + j] = s[S_Y + 2 * m + i]
+        E[be + L_ALIVE + j] = 1.0
+        E[be + L_STATUS + j] = STATUS_OK
+        E[be + L_FAILED + j] = nsub
+        _put_block(E, be + _HEAD, j, s)
+        u = cmd[b, 0]
+        hoist_cmd = cmd[b, 1]
+        drive, hoist_control, auto_hoist, knocks = _step_modes(st, ep, u)
+        step = int(ep[EP_STEP])
+        for k in range(nsub):
+            a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, resolve = _substep_inputs(
+                s, u, hoist_cmd, st, ep, step * nsub + k, nsub, dt, drive, hoist_control, auto_hoist, knocks)
+            s[S_T] += dt
+            s[S_X] = x_new
+            s[S_V] = v_new
+            s[S_A] = a
+            s[S_L] = lp_new
+            s[S_LD] = lpd_new
+            s[S_LDD] = lpdd
+            s[S_FP] = fp_new
+            o = be + _HEAD + (k + 1) * _BLOCK
+            _put_block(E, o, j, s)
+            E[o + U_RESOLVE + j] = 1.0 if resolve else 0.0
+    # ---- per substep: the physics of the chunk
+    for k in range(nsub):
+        o = be + _HEAD + k * _BLOCK  # the substep's start
+        w = o + _BLOCK  # its end
+        count = 0
+        for j in range(nl):
+            r = E[w + U_RESOLVE + j] > 0.5 and E[be + L_ALIVE + j] > 0.5
+            S[bs + _MASK + j] = 1.0 if r else 0.0
+            if r:
+                count += 1
+        if count > 0:  # initial_acceleration at the old kinematics with the new accelerations
+            for j in range(nl):
+                S[_U(bs + _XC + j)] = E[_U(o + U_X + j)]
+                S[_U(bs + _VC + j)] = E[_U(o + U_V + j)]
+                S[_U(bs + _AC + j)] = E[_U(w + U_A + j)]
+                S[_U(bs + _LP + j)] = E[_U(o + U_L + j)]
+                S[_U(bs + _LPD + j)] = E[_U(o + U_LD + j)]
+                S[_U(bs + _LPDD + j)] = E[_U(w + U_LDD + j)]
+                S[_U(bs + _FPR + j)] = E[_U(o + U_FP + j)]
+            initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig)
+        for j in range(nl):
+            S[_U(bs + _XC + j)] = E[_U(w + U_X + j)]
+            S[_U(bs + _VC + j)] = E[_U(w + U_V + j)]
+            S[_U(bs + _AC + j)] = E[_U(w + U_A + j)]
+            S[_U(bs + _LP + j)] = E[_U(w + U_L + j)]
+            S[_U(bs + _LPD + j)] = E[_U(w + U_LD + j)]
+            S[_U(bs + _LPDD + j)] = E[_U(w + U_LDD + j)]
+            S[_U(bs + _FPR + j)] = E[_U(w + U_FP + j)]
+            S[_U(bs + _ACTIVE + j)] = E[_U(be + L_ALIVE + j)]
+        newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, fast_trig)
+        for j in range(nl):
+            if E[be + L_ALIVE + j] > 0.5:
+                it = S[bs + _ITERS + j]
+                E[w + U_ITERS + j] = it
+                if it < 0.0:
+                    E[be + L_ALIVE + j] = 0.0
+                    E[be + L_STATUS + j] = it
+                    E[be + L_FAILED + j] = k
+        # the substep's outputs (_midspan, quasi_static_midspan, _cabin_acceleration as row loops)
+        for j in range(nl):
+            E[_U(w + U_TH + j)] = M[_U(bm + _Y + n * LANES + j)]
+            E[_U(w + U_THD + j)] = M[_U(bm + _DY + n * LANES + j)]
+            E[_U(w + U_W + j)] = 0.0
+            E[_U(w + U_WD + j)] = 0.0
+            E[_U(w + U_WDYN + j)] = 0.0
+            E[_U(w + U_CAB + j)] = M[_U(bm + _DDY + (n + 1) * LANES + j)]
+        for i in range(0, n, 2):
+            sign = 1.0 if (i % 4) == 0 else -1.0
+            for j in range(nl):
+                E[_U(w + U_W + j)] += sign * M[_U(bm + _Y + i * LANES + j)]
+                E[_U(w + U_WD + j)] += sign * M[_U(bm + _DY + i * LANES + j)]
+                g = S[_U(bs + _PG + j)]
+                load = ((S[_U(bs + _PT + j)] + S[_U(bs + _PP + j)]) * g * M[_U(bm + _PHI + i * LANES + j)]
+                        + S[_U(bs + _PC + j)] * g * M[_U(bm + _D0 + i * LANES + j)])
+                E[_U(w + U_WDYN + j)] += sign * (load / M[_U(bm + _K0 + i * LANES + j)])
+        for j in range(nl):
+            E[_U(w + U_WDYN + j)] = E[_U(w + U_W + j)] - E[_U(w + U_WDYN + j)]
+        for i in range(n):
+            for j in range(nl):
+                E[_U(w + U_CAB + j)] += M[_U(bm + _D0 + i * LANES + j)] * M[_U(bm + _DDY + i * LANES + j)]
+    # ---- per lane: integrals, sensors, trace, the state back into its row, the step's outputs
+    for j in range(nl):
+        b = b0 + j
+        s = state[b]
+        st = settings[b]
+        ep = episode[b]
+        sens = sensors[b]
+        status = int(E[be + L_STATUS + j])
+        done = int(E[be + L_FAILED + j])
+        sensing = st[SET_SENSORS] > 0.5
+        record = st[SET_RECORD] > 0.5
+        g0 = int(ep[EP_STEP]) * nsub
+        iters_max = 0
+        swing_int = 0.0
+        defl_int = 0.0
+        cabin_int = 0.0
+        for k in range(done):
+            w = be + _HEAD + (k + 1) * _BLOCK + j
+            iters_max = max(iters_max, int(E[w + U_ITERS]))
+            th = E[w + U_TH]
+            wdyn = E[w + U_WDYN]
+            cab = E[w + U_CAB]
+            swing_int += th * th * dt
+            defl_int += (wdyn * 1e3) * (wdyn * 1e3) * dt
+            cabin_int += cab * cab * dt
+            if sensing:
+                slot = (g0 + k + 1) % int(st[SET_HISTORY])
+                _quantity_values(ep, E[w + U_X], E[w + U_V], E[w + U_L], E[w + U_LD], th, E[w + U_THD], E[w + U_W],
+                                 E[w + U_WD], cab, sens[slot * N_QUANTITIES:(slot + 1) * N_QUANTITIES])
+            if record:
+                _trace_values(ep, E[w + U_T], E[w + U_X], E[w + U_V], E[w + U_A], th, E[w + U_THD], E[w + U_W],
+                              wdyn, cab, E[w + U_L], E[w + U_LD], E[w + U_FP], trace[b, k])
+        if status != STATUS_OK:
+            bk = backup[b]
+            for i in range(s.shape[0]):
+                s[i] = bk[i]
+        else:
+            for i in range(m):
+                s[S_Y + i] = M[bm + _Y + i * LANES + j]
+                s[S_Y + m + i] = M[bm + _DY + i * LANES + j]
+                s[S_Y + 2 * m + i] = M[bm + _DDY + i * LANES + j]
+        _finish_step(pk[b], n, s, st, ep, ctrl, weights, out[b], flags[b], work[b], sens, obs[b], status, iters_max,
+                     swing_int, defl_int, cabin_int)
+
+
+@cached_njit
+def env_step_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors, trace,
+                    S3, M3, E3):
+    """Advance every crane of the batch by one control step, chunk by chunk (``LANES`` cranes at once)."""
+    for c in range(S3.shape[0]):
+        _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                        trace, S3, M3, E3)
+
+
+@cached_njit(parallel=True)
+def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                      trace, S3, M3, E3):
+    """:func:`env_step_serial` with threads over the chunks."""
+    for c in prange(S3.shape[0]):  # prange's index is unsigned: int64 keeps to the serial kernel's compilation
+        _env_step_chunk(np.int64(c), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
+                        trace, S3, M3, E3)
 
 
 @cached_njit

@@ -157,7 +157,7 @@ def reset_row(batch: CraneBatch, i: int, episode: Episode) -> None:
     """Row i of ``batch`` at the start of ``episode``: crane at rest in static equilibrium, the episode's
     bookkeeping new, outputs and observation of the reset, flags cleared."""
     config = batch.config
-    batch.pk[i] = episode.params.packed()
+    batch.set_params(i, episode.params.packed())
     ep = batch.episode[i]
     ep[EP_TARGET] = episode.target
     ep[EP_DISTANCE] = max(abs(episode.target - episode.start), 1.0)

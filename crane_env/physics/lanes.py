@@ -73,7 +73,7 @@ from .params import (
 )
 
 __all__ = ["CHUNK", "LANES", "MAX_MODES", "array_row", "chunk_arrays", "initial_acceleration_chunk",
-           "newmark_substep_chunk", "run_substeps"]
+           "newmark_substep_chunk", "put_params", "run_substeps"]
 
 @cached_njit(inline="always", error_model="numpy")
 def _sin_cos(x, fast_trig):
@@ -180,37 +180,56 @@ def _offsets(n):
             k0 + 13 * m * LANES, k0 + 14 * m * LANES)  # Newmark predictors
 
 
-@cached_njit(inline="always", error_model="numpy")
-def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
+@cached_njit(error_model="numpy")
+def _mode_values_chunk(S, bs, M, bm, n, nl, cv, cx, fast_trig):
+    """What the residual needs from the trolley's position, speed and acceleration alone (computed once per
+    Newton solve): phi, phi', phi'' at x_c (``mode_values``: the angle-addition recurrence), the vector e of the
+    load's Jacobian and 1 / diag of the modal block."""
+    K0, C0, _, _, _, _, PHI, DPHI, DDPHI, E, INV, _, _, _, _ = _offsets(n)
+    P = R_P * LANES
+    for j in range(nl):
+        alpha = math.pi * S[_U(bs + R_XC * LANES + j)] / S[_U(bs + P + P_LB * LANES + j)]
+        S[_U(bs + R_SIN * LANES + j)], S[_U(bs + R_COS * LANES + j)] = _sin_cos(alpha, fast_trig)
+    for j in range(nl):
+        M[_U(bm + PHI + j)] = S[_U(bs + R_SIN * LANES + j)]
+        M[_U(bm + E + j)] = S[_U(bs + R_COS * LANES + j)]
+    for j in range(nl):
+        k = math.pi / S[_U(bs + P + P_LB * LANES + j)]
+        M[_U(bm + DPHI + j)] = k * M[_U(bm + E + j)]
+        M[_U(bm + DDPHI + j)] = -k * k * M[_U(bm + PHI + j)]
+    for i in range(1, n):
+        for j in range(nl):
+            s1 = S[_U(bs + R_SIN * LANES + j)]
+            c1 = S[_U(bs + R_COS * LANES + j)]
+            # phi_i from phi_{i-1} and its cosine (stashed in e_{i-1})
+            sp = M[_U(bm + PHI + (i - 1) * LANES + j)]
+            cp = M[_U(bm + E + (i - 1) * LANES + j)]
+            s = sp * c1 + cp * s1
+            c = cp * c1 - sp * s1
+            k = (i + 1) * math.pi / S[_U(bs + P + P_LB * LANES + j)]
+            M[_U(bm + PHI + i * LANES + j)] = s
+            M[_U(bm + DPHI + i * LANES + j)] = k * c
+            M[_U(bm + DDPHI + i * LANES + j)] = -k * k * s
+            M[_U(bm + E + i * LANES + j)] = c
+    for i in range(n):
+        for j in range(nl):
+            vc = S[_U(bs + R_VC * LANES + j)]
+            ac = S[_U(bs + R_AC * LANES + j)]
+            dph = M[_U(bm + DPHI + i * LANES + j)]
+            M[_U(bm + E + i * LANES + j)] = (M[_U(bm + PHI + i * LANES + j)] + cv * 2.0 * vc * dph
+                                             + cx * (ac * dph + (vc * vc) * M[_U(bm + DDPHI + i * LANES + j)]))
+            M[_U(bm + INV + i * LANES + j)] = 1.0 / (S[_U(bs + P + P_MODAL_MASS * LANES + j)]
+                                                     + cv * M[_U(bm + C0 + i * LANES + j)]
+                                                     + cx * M[_U(bm + K0 + i * LANES + j)])
+
+
+@cached_njit(error_model="numpy")
+def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, fast_trig):
     """Lane form of ``equations._residual_and_solve``: the residual into the ``res`` rows and the Newton
-    correction into the ``delta`` rows, for the lanes 0..nl-1 of the chunk at offset ``b``."""
+    correction into the ``delta`` rows, for the lanes 0..nl-1 of the chunk at offset ``b`` (after
+    :func:`_mode_values_chunk` at the same trolley kinematics)."""
     K0, C0, D0, Y, DY, DDY, PHI, DPHI, DDPHI, E, INV, RES, DEL, _, _ = _offsets(n)
     P = R_P * LANES
-    if not cached:  # mode_values at x_c: the angle-addition recurrence, phi' and phi''
-        for j in range(nl):
-            alpha = math.pi * S[_U(bs + R_XC * LANES + j)] / S[_U(bs + P + P_LB * LANES + j)]
-            S[_U(bs + R_SIN * LANES + j)], S[_U(bs + R_COS * LANES + j)] = _sin_cos(alpha, fast_trig)
-        for j in range(nl):
-            M[_U(bm + PHI + j)] = S[_U(bs + R_SIN * LANES + j)]
-            M[_U(bm + E + j)] = S[_U(bs + R_COS * LANES + j)]
-        for j in range(nl):
-            k = math.pi / S[_U(bs + P + P_LB * LANES + j)]
-            M[_U(bm + DPHI + j)] = k * M[_U(bm + E + j)]
-            M[_U(bm + DDPHI + j)] = -k * k * M[_U(bm + PHI + j)]
-        for i in range(1, n):
-            for j in range(nl):
-                s1 = S[_U(bs + R_SIN * LANES + j)]
-                c1 = S[_U(bs + R_COS * LANES + j)]
-                # phi_i from phi_{i-1} and its cosine (stashed in e_{i-1})
-                sp = M[_U(bm + PHI + (i - 1) * LANES + j)]
-                cp = M[_U(bm + E + (i - 1) * LANES + j)]
-                s = sp * c1 + cp * s1
-                c = cp * c1 - sp * s1
-                k = (i + 1) * math.pi / S[_U(bs + P + P_LB * LANES + j)]
-                M[_U(bm + PHI + i * LANES + j)] = s
-                M[_U(bm + DPHI + i * LANES + j)] = k * c
-                M[_U(bm + DDPHI + i * LANES + j)] = -k * k * s
-                M[_U(bm + E + i * LANES + j)] = c
     for j in range(nl):
         S[_U(bs + R_AQDD * LANES + j)] = 0.0
         S[_U(bs + R_CONV * LANES + j)] = 0.0
@@ -278,15 +297,6 @@ def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
         S[_U(bs + R_DA * LANES + j)] = 0.0
         S[_U(bs + R_DD * LANES + j)] = 0.0
     for i in range(n):
-        if not cached:
-            for j in range(nl):
-                vc = S[_U(bs + R_VC * LANES + j)]
-                ac = S[_U(bs + R_AC * LANES + j)]
-                dph = M[_U(bm + DPHI + i * LANES + j)]
-                M[_U(bm + E + i * LANES + j)] = (M[_U(bm + PHI + i * LANES + j)] + cv * 2.0 * vc * dph
-                                            + cx * (ac * dph + (vc * vc) * M[_U(bm + DDPHI + i * LANES + j)]))
-                M[_U(bm + INV + i * LANES + j)] = 1.0 / (S[_U(bs + P + P_MODAL_MASS * LANES + j)]
-                                                    + cv * M[_U(bm + C0 + i * LANES + j)] + cx * M[_U(bm + K0 + i * LANES + j)])
         for j in range(nl):
             ph = M[_U(bm + PHI + i * LANES + j)]
             dvec = M[_U(bm + D0 + i * LANES + j)]
@@ -334,7 +344,7 @@ def _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, cached, fast_trig):
                                           * M[_U(bm + INV + i * LANES + j)])
 
 
-@cached_njit(inline="always", error_model="numpy")
+@cached_njit(error_model="numpy")
 def initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig=False):
     """Lane form of ``equations.initial_acceleration`` for the lanes whose ``mask`` row is set: their ddy
     becomes the solution of the equations of motion at (y, dy) and the chunk's inputs; other lanes keep ddy."""
@@ -344,7 +354,8 @@ def initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig=False):
         for j in range(nl):
             kept = M[_U(bm + DDY + i * LANES + j)]
             M[_U(bm + DDY + i * LANES + j)] = 0.0 if S[_U(bs + R_MASK * LANES + j)] > 0.5 else kept
-    _residual_and_solve(S, bs, M, bm, n, nl, 0.0, 0.0, False, fast_trig)
+    _mode_values_chunk(S, bs, M, bm, n, nl, 0.0, 0.0, fast_trig)
+    _residual_and_solve(S, bs, M, bm, n, nl, 0.0, 0.0, fast_trig)
     for i in range(m):
         for j in range(nl):
             masked = S[_U(bs + R_MASK * LANES + j)] > 0.5
@@ -363,7 +374,7 @@ def _correct(M, bm, n, nl, cx, cv):
             M[_U(bm + DY + i * LANES + j)] = M[_U(bm + DYP + i * LANES + j)] + cv * M[_U(bm + DDY + i * LANES + j)]
 
 
-@cached_njit(inline="always", error_model="numpy")
+@cached_njit(error_model="numpy")
 def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, fast_trig=False):
     """Lane form of ``equations.newmark_substep`` for the ``active`` lanes 0..nl-1 of the chunk at offset b: on
     entry (y, dy, ddy) is each lane's state at the start of the substep and the input rows hold the trolley,
@@ -389,7 +400,9 @@ def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, f
         if left == 0:
             break
         _correct(M, bm, n, nl, cx, cv)
-        _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, it > 1, fast_trig)
+        if it == 1:
+            _mode_values_chunk(S, bs, M, bm, n, nl, cv, cx, fast_trig)
+        _residual_and_solve(S, bs, M, bm, n, nl, cv, cx, fast_trig)
         for j in range(nl):
             S[_U(bs + R_AMAX * LANES + j)] = 0.0
             S[_U(bs + R_DMAX * LANES + j)] = 0.0
@@ -424,6 +437,22 @@ def newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, f
     _correct(M, bm, n, nl, cx, cv)
 
 
+#: The packed parameters' per-mode arrays (the first rows of the second chunk array).
+_PARAM_ARRAYS = len(PACKED.arrays)
+
+
+@cached_njit
+def put_params(S3, M3, b, p, n):
+    """Crane b's packed parameters ``p`` (``CraneParams.packed()``, n modes) into its lane of the chunk arrays."""
+    c = b // LANES
+    j = b % LANES
+    for k in range(P_HEADER):
+        S3[c, R_P + k, j] = p[k]
+    for a in range(_PARAM_ARRAYS):
+        for i in range(n):
+            M3[c, a * ARRAY_ROWS + i, j] = p[P_HEADER + a * n + i]
+
+
 # ---- drivers over whole batches (tests and benchmarks; the env kernel calls the chunk functions) --------------
 @cached_njit(inline="always", error_model="numpy")
 def _substeps_of_chunk(S3, M3, c, n, batch, dt, beta, gamma, tol, max_iter, substeps, resolve, fast_trig):
@@ -449,7 +478,7 @@ def _run_serial(S3, M3, n, batch, dt, beta, gamma, tol, max_iter, substeps, reso
 @cached_njit(error_model="numpy", parallel=True)
 def _run_parallel(S3, M3, n, batch, dt, beta, gamma, tol, max_iter, substeps, resolve, fast_trig):
     for c in prange(S3.shape[0]):
-        _substeps_of_chunk(S3, M3, c, n, batch, dt, beta, gamma, tol, max_iter, substeps, resolve, fast_trig)
+        _substeps_of_chunk(S3, M3, np.int64(c), n, batch, dt, beta, gamma, tol, max_iter, substeps, resolve, fast_trig)
 
 
 def run_substeps(chunks, n, batch, dt, beta, gamma, tol, max_iter, substeps, resolve, parallel=False,
