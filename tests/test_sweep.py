@@ -2,8 +2,8 @@
 physics metrics, the summary names the best trial, a killed trial resumes from its last checkpoint, and a sweep
 spreads over two Ray nodes.
 
-Both Ray tests start their own Ray (in its own temp folder, with its own ports) and stop it by the process ids they
-started (the sweep's process group, or `ray start --block`'s, whose node processes share its fate), then kill any
+The Ray test starts its own Ray cluster (in its own temp folder, with its own ports) and stops it by the process ids
+it started (`ray start --block`'s and the sweep's process groups, whose processes share their fate), then kills any
 process still naming that temp folder; nothing else on the machine is touched.  The spec parsing is tested without
 Ray.
 """
@@ -199,21 +199,30 @@ def _results(trial_dir: Path) -> list[dict]:
 
 # ---------------------------------------------------------------------------------------------------------------
 @requires_ray
-def test_sweep_on_a_local_ray_leaves_run_folders_and_resumes_a_killed_trial(tmp_path):
-    """4 trials (2 seeds x 2 learning rates) on a local Ray of 2 CPUs; one trial's worker is SIGKILLed after its
-    first checkpoint and Tune resumes it from there (FailureConfig(max_failures))."""
-    ray_tmp = tempfile.mkdtemp(prefix="rs", dir="/tmp")  # short: Ray's socket paths must stay < 108 characters
-    storage = tmp_path / "sweeps"
-    experiment = storage / "local"
-    log = tmp_path / "sweep.log"
-    cmd = [sys.executable, "-m", "agents.sweep", *TINY, "--timesteps", "1024", *GRID, "--num-cpus", "2",
-           "--ray-temp-dir", ray_tmp, "--storage", storage, "--name", "local", "--max-failures", "2"]
-    proc = None
+def test_sweep_across_two_ray_nodes_resumes_a_killed_trial_and_leaves_run_folders(tmp_path):
+    """4 trials (2 seeds x 2 learning rates) on a cluster of two 1-CPU Ray nodes on this machine (`ray start --head`,
+    `ray start --address`): trials run on both nodes (node ids recorded per trial); one trial's worker is SIGKILLed
+    after its first checkpoint and Tune resumes it from there (FailureConfig(max_failures)), as train.py --resume
+    does.  (One cluster for both checks: a Ray start and 4 trial starts cost about a minute on 2 cores.)"""
+    ray_tmp = tempfile.mkdtemp(prefix="rc", dir="/tmp")  # short: Ray's socket paths must stay < 108 characters
+    port = _free_port()
+    ray_start = [sys.executable, "-m", "ray.scripts.scripts", "start", "--block", "--num-cpus", "1",
+                 "--node-ip-address", "127.0.0.1", "--temp-dir", ray_tmp, "--disable-usage-stats"]
+    experiment = tmp_path / "sweeps" / "two"
+    head = worker = sweep = None
     killed = None
     try:
-        proc = _popen(cmd, log, tmp_path)
+        head = _popen([*ray_start, "--head", "--port", port, "--include-dashboard=false",
+                       "--dashboard-port", _free_port(), "--ray-client-server-port", _free_port()],
+                      tmp_path / "head.log", tmp_path)
+        _wait_for_line(tmp_path / "head.log", "Ray runtime started", head, 120)
+        worker = _popen([*ray_start, "--address", f"127.0.0.1:{port}"], tmp_path / "worker.log", tmp_path)
+        _wait_for_line(tmp_path / "worker.log", "Ray runtime started", worker, 120)  # registered with the head
+        sweep = _popen([sys.executable, "-m", "agents.sweep", *TINY, "--timesteps", "1024", *GRID, "--address",
+                        f"127.0.0.1:{port}", "--storage", tmp_path / "sweeps", "--name", "two", "--max-failures",
+                        "2"], tmp_path / "sweep.log", tmp_path)
         end = time.monotonic() + 480
-        while proc.poll() is None and time.monotonic() < end:
+        while sweep.poll() is None and time.monotonic() < end:
             if killed is None:  # kill the first trial that has a checkpoint and is still short of its budget
                 for trial_dir in sorted(experiment.glob("trial_*")):
                     results = _results(trial_dir)
@@ -222,15 +231,16 @@ def test_sweep_on_a_local_ray_leaves_run_folders_and_resumes_a_killed_trial(tmp_
                         os.kill(int(results[-1]["pid"]), signal.SIGKILL)
                         break
             time.sleep(0.1)
-        proc.wait(timeout=max(end - time.monotonic(), 1))
+        sweep.wait(timeout=max(end - time.monotonic(), 1))
     finally:
-        _stop(proc)
+        for proc in (sweep, worker, head):
+            _stop(proc)
         _kill_leftovers(ray_tmp)
         shutil.rmtree(ray_tmp, ignore_errors=True)
-    output = log.read_text(errors="replace")
-    assert proc.returncode == 0, output[-5000:]
+    assert sweep.returncode == 0, (tmp_path / "sweep.log").read_text(errors="replace")[-5000:]
     rows = _rows(experiment)
     _check_trials(experiment, rows, 4)
+    assert len({r["node_id"] for r in rows}) == 2, [r["node_id"] for r in rows]
     assert {float(row["timesteps"]) for row in rows} == {1024}
     results = [r for d in experiment.glob("trial_*") for r in _results(d)]
     assert {r["numba_threads"] for r in results} == {1} and {r["torch_threads"] for r in results} == {1}
@@ -248,35 +258,3 @@ def test_sweep_on_a_local_ray_leaves_run_folders_and_resumes_a_killed_trial(tmp_
     assert config["resumed"] and config["resumed"][0]["from_steps"] <= killed[1]
     lines = (resumed / "command.txt").read_text().splitlines()
     assert len(lines) == 2 and "--resume" in lines[1]
-
-
-@requires_ray
-def test_sweep_across_two_ray_nodes_on_this_machine(tmp_path):
-    """The same 4 trials on a cluster of two 1-CPU Ray nodes (`ray start --head`, `ray start --address`): trials
-    run on both nodes (node ids recorded per trial)."""
-    ray_tmp = tempfile.mkdtemp(prefix="rc", dir="/tmp")
-    port = _free_port()
-    ray_start = [sys.executable, "-m", "ray.scripts.scripts", "start", "--block", "--num-cpus", "1",
-                 "--node-ip-address", "127.0.0.1", "--temp-dir", ray_tmp, "--disable-usage-stats"]
-    head = worker = sweep = None
-    try:
-        head = _popen([*ray_start, "--head", "--port", port, "--include-dashboard=false",
-                       "--dashboard-port", _free_port(), "--ray-client-server-port", _free_port()],
-                      tmp_path / "head.log", tmp_path)
-        _wait_for_line(tmp_path / "head.log", "Ray runtime started", head, 120)
-        worker = _popen([*ray_start, "--address", f"127.0.0.1:{port}"], tmp_path / "worker.log", tmp_path)
-        _wait_for_line(tmp_path / "worker.log", "Ray runtime started", worker, 120)  # registered with the head
-        sweep = _popen([sys.executable, "-m", "agents.sweep", *TINY, "--timesteps", "512", *GRID, "--address",
-                        f"127.0.0.1:{port}", "--storage", tmp_path / "sweeps", "--name", "two"],
-                       tmp_path / "sweep.log", tmp_path)
-        sweep.wait(timeout=480)
-    finally:
-        for proc in (sweep, worker, head):
-            _stop(proc)
-        _kill_leftovers(ray_tmp)
-        shutil.rmtree(ray_tmp, ignore_errors=True)
-    assert sweep.returncode == 0, (tmp_path / "sweep.log").read_text(errors="replace")[-5000:]
-    experiment = tmp_path / "sweeps" / "two"
-    rows = _rows(experiment)
-    _check_trials(experiment, rows, 4)
-    assert len({r["node_id"] for r in rows}) == 2, [r["node_id"] for r in rows]
