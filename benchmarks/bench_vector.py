@@ -332,11 +332,12 @@ def _kernels_as_python(counting_math=True):
 
 
 def _env_step_args(batch, cmd):
-    """The kernel's arguments (``batch.kernel_args``, as kernel.env_step_serial takes them) as copies, with the
+    """The crane-by-crane kernel's arguments (``batch.row_kernel_args``, as kernel.env_step_rows_serial takes them:
+    the same arithmetic as the chunked step, crane by crane) as copies, with the
     commands ``cmd`` (B, 2): float64 arrays as counting floats, ``ctrl`` and the other dtypes (the float32
     observations, the int64 flags) as plain arrays (what the kernel only writes or reads as integers)."""
     args = []
-    for a in batch.kernel_args:
+    for a in batch.row_kernel_args:
         if a is batch.cmd:
             args.append(_obj(np.asarray(cmd, dtype=np.float64)))
         elif a is batch.ctrl or a.dtype != np.float64:
@@ -403,7 +404,8 @@ def count_operations():
         # a whole control step (5 substeps, new command) through the kernel's row function
         for name, e, b in (("LadleCrane-v0", env, batch), ("LadleCraneField-v0", field_env, field_batch)):
             args = _env_step_args(b, np.array([[-0.3 * e.max_acceleration, 0.0]]))
-            ctrl, out = (args[next(i for i, a in enumerate(b.kernel_args) if a is which)] for which in (b.ctrl, b.out))
+            ctrl, out = (args[next(i for i, a in enumerate(b.row_kernel_args) if a is which)]
+                         for which in (b.ctrl, b.out))
             _COUNT.clear()
             kernel._env_step_one(0, *args)
             counts[f"whole env step of {name} (_env_step_one: {int(ctrl[kernel.C_NSUB])} substeps, new command, "
@@ -434,11 +436,11 @@ def count_solves(env_kwargs, b=8, n_steps=100, warm_steps=0, seed=0):
 
         kernel.initial_acceleration, kernel.newmark_substep = counted_solve, counted_substep
         args = list(_env_step_args(env._batch, cmds[0]))
-        k_cmd = next(i for i, a in enumerate(env._batch.kernel_args) if a is env._batch.cmd)
+        k_cmd = next(i for i, a in enumerate(env._batch.row_kernel_args) if a is env._batch.cmd)
         _COUNT.clear()
         for i in range(warm_steps, warm_steps + n_steps):
             args[k_cmd] = _obj(cmds[i & 63])
-            kernel.env_step_serial(*args)
+            kernel.env_step_rows_serial(*args)  # the chunked step's arithmetic, crane by crane
         ops = _Counter({k: v / (n_steps * b) for k, v in _COUNT.items()})
     sub = max(calls["substeps"], 1)
     return calls["iterations"] / sub, calls["initial_acceleration"] / sub, ops
