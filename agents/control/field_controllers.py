@@ -443,6 +443,14 @@ class TrackingLQGController(LQGController):
         ud = -sign * v * self._ramp_mean(now, t1, row[f["decel_start"]], amps_d, times_d, row[f["decel_ramp"]])
         return ua, ud
 
+    def past_plan(self, state) -> np.ndarray:
+        """Per row of the controller's state (n, state size): whether its move's plan has ended (the controller
+        regulates or holds at the target from there), bool (n,)."""
+        state = np.atleast_2d(state)
+        steps = state[:, self._index["step"]]
+        ends = np.array([self._plan_end(row) for row in state])
+        return steps * self.control_dt >= ends
+
     def _plan_end(self, row):
         f = self._index
         if row[f["v_cruise"]] <= 0.0:

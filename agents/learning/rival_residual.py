@@ -225,16 +225,12 @@ class RivalInputs:
         return est
 
     def past_plan(self, state) -> np.ndarray:
-        """Per env (bool (n,)): whether the rival is past its plan, in its regulation / hold phase (a rival
-        without a plan, one with no ``_plan_end``: always)."""
-        n = state.shape[0]
-        plan_end = getattr(self.rival, "_plan_end", None)
-        index = getattr(self.rival, "_index", None)
-        if plan_end is None or index is None:
-            return np.ones(n, dtype=bool)
-        steps = state[:, index["step"]]
-        ends = np.array([plan_end(state[i]) for i in range(n)])
-        return steps * self.control_dt >= ends
+        """Per env (bool (n,)): whether the rival is past its plan, in its regulation / hold phase (its own
+        ``past_plan`` on its part of the state; a rival without a plan: always)."""
+        rival_past_plan = getattr(self.rival, "past_plan", None)
+        if rival_past_plan is None:
+            return np.ones(state.shape[0], dtype=bool)
+        return rival_past_plan(state[:, :self.rival_size])
 
     def _gate(self, est, state) -> np.ndarray:
         """The gate g (n,) in [0, 1] (module docstring)."""
