@@ -63,6 +63,7 @@ from .kernel import (
     S_T,
     S_V,
     S_X,
+    env_step_rows_serial,
     env_step_serial,
     failure_name,
     lane_step_rows,
@@ -127,7 +128,7 @@ class CraneBatch:
     [m/s^2] (column 0: trolley, 1: hoist), the sensors' history ``sensors`` and the shared ``ctrl`` and ``weights``.
     Rows are put in place by :func:`crane_env.envs.resets.reset_row`."""
 
-    def __init__(self, config: EnvConfig, size: int):
+    def __init__(self, config: EnvConfig, size: int, chunked: bool = True):
         n = config.params.n_modes
         self.config = config
         self.n_modes = n
@@ -149,22 +150,30 @@ class CraneBatch:
         #: The chunked step's storage (physics.lanes): the per-crane rows and the per-mode rows of every chunk of
         #: LANES cranes, and the step's per-lane rows (kernel.LANE_HEAD, kernel.SUBSTEP).  The state rows above stay
         #: the record of each crane; the step moves y, dy, ddy into the lanes and back.
-        self.lanes = chunk_arrays(size, n)
-        self.lane_steps = np.zeros((self.lanes[0].shape[0], lane_step_rows(config.n_substeps), LANES))
+        #: (None without ``chunked``: a batch stepped only crane by crane, as the single env's.)
+        self.lanes = chunk_arrays(size, n) if chunked else None
+        self.lane_steps = (np.zeros((self.lanes[0].shape[0], lane_step_rows(config.n_substeps), LANES)) if chunked
+                           else None)
         #: The arguments of the crane-by-crane kernel.env_step_rows_serial / env_step_rows_parallel, in order.
         self.row_kernel_args = (self.pk, self.state, self.cmd, self.settings, self.episode, self.ctrl, self.weights,
                                 self.obs, self.out, self.flags, self.work, self.backup, self.sensors, self.trace)
-        #: The arguments of the chunked kernel.env_step_serial / env_step_parallel, in order.
-        self.kernel_args = (*self.row_kernel_args, *self.lanes, self.lane_steps)
+        #: The arguments of the chunked kernel.env_step_serial / env_step_parallel, in order (None without
+        #: ``chunked``).
+        self.kernel_args = (*self.row_kernel_args, *self.lanes, self.lane_steps) if chunked else None
 
     def set_params(self, i: int, packed: np.ndarray) -> None:
         """Crane i's packed parameters (``CraneParams.packed()``) into its row and its lane."""
         self.pk[i] = packed
-        put_params(self.lanes[0], self.lanes[1], i, self.pk[i], self.n_modes)
+        if self.lanes is not None:
+            put_params(self.lanes[0], self.lanes[1], i, self.pk[i], self.n_modes)
 
-    def step(self, kernel=env_step_serial) -> None:
-        """One control step of every crane at the commands in ``cmd``."""
-        kernel(*self.kernel_args)
+    def step(self, kernel=None) -> None:
+        """One control step of every crane at the commands in ``cmd`` by ``kernel`` (default: the chunked
+        ``env_step_serial``; for a batch without chunks the crane-by-crane ``env_step_rows_serial``)."""
+        if self.kernel_args is None:
+            (kernel or env_step_rows_serial)(*self.row_kernel_args)
+        else:
+            (kernel or env_step_serial)(*self.kernel_args)
 
     # ---- reading the rows ------------------------------------------------------------------------------------
     @property

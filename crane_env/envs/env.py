@@ -19,7 +19,7 @@ from .kernel import (
     OUT_NAMES,
     STATUS_OK,
     TRACE_NAMES,
-    env_step_serial,
+    env_step_rows_serial,
     failure_name,
 )
 from .resets import draw_episode, reset_row
@@ -196,7 +196,7 @@ class LadleCraneEnv(gym.Env):
         self.dt = self.control_dt
         self.action_space = action_space(self.config.action_size)
         self.observation_space = observation_space(len(self.config.observed))
-        self._batch = CraneBatch(self.config, 1)
+        self._batch = CraneBatch(self.config, 1, chunked=False)
         # Row views read on every step (the batch's arrays never move).
         self._flags_row = self._batch.flags[0]
         self._episode_row = self._batch.episode[0]
@@ -232,7 +232,8 @@ class LadleCraneEnv(gym.Env):
         cmd[0] = min(1.0, max(-1.0, u)) * self.max_acceleration
         if size == 2:
             cmd[1] = min(1.0, max(-1.0, float(a[1]))) * self.hoist_max_acceleration
-        env_step_serial(*batch.kernel_args)
+        env_step_rows_serial(*batch.row_kernel_args)  # one crane: the crane-by-crane step (the vector env's
+        # chunked step computes the same numbers, tests/test_chunk_step.py; one lane of a chunk ran 15 % slower)
         flags = self._flags_row
         terminated, truncated = bool(flags[F_TERMINATED]), bool(flags[F_TRUNCATED])
         if terminated or truncated:
