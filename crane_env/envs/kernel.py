@@ -36,10 +36,13 @@ The step (:func:`env_step_serial` / :func:`env_step_parallel`) runs on *chunks* 
 cranes with the batch innermost: beside the rows above, three arrays of rows of LANES numbers, one lane per crane
 (``CraneBatch.lanes``: the chunk's per-crane and per-mode rows of ``physics.lanes.CHUNK``, with each crane's
 packed parameters put there at its reset; ``CraneBatch.lane_steps``: ``LANE_HEAD`` and one ``SUBSTEP`` block per
-substep end).  The state rows stay each crane's record: a step moves y, dy, ddy into the lanes and back.  The
-single env runs the same step with one lane.  :func:`env_step_rows_serial` is the same step crane by crane
-(today's reference: the same numbers, ``tests/test_chunk_step.py``).  Field conditions (docs/field_conditions.md) that are off cost a branch each: with all
-of them off the step computes exactly the numbers it did before they existed (tests/test_reference.py).
+substep end).  The state rows stay each crane's record: a step moves y, dy, ddy into the lanes and back.
+:func:`env_step_rows_serial` is the same step crane by crane (the numbers of the chunked step, to the bit:
+``tests/test_chunk_step.py``); the single env runs it (one lane of a chunk measured about 15 % slower than it
+relative to Pendulum-v1), so the vector/single identity tests compare the two forms.
+
+Field conditions (docs/field_conditions.md) that are off cost a branch each: with all of them off the step computes
+exactly the numbers it did before they existed (tests/test_reference.py).
 """
 
 from __future__ import annotations
@@ -538,6 +541,19 @@ def _substep_inputs(s, cmd, hoist_cmd, st, ep, g, nsub, dt, drive, hoist_control
 
 
 @cached_njit(inline="always")
+def _put_inputs(s, dt, a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new):
+    """The state row's time and inputs (trolley, pendulum length, force per payload mass) at the end of a substep."""
+    s[S_T] += dt
+    s[S_X] = x_new
+    s[S_V] = v_new
+    s[S_A] = a
+    s[S_L] = lp_new
+    s[S_LD] = lpd_new
+    s[S_LDD] = lpdd
+    s[S_FP] = fp_new
+
+
+@cached_njit(inline="always")
 def _step_modes(st, ep, cmd):
     """Which field conditions a step of this crane uses: (drive, hoist_control, auto_hoist, knocks); records the
     trolley command in the drive's history."""
@@ -588,14 +604,7 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         if it < 0:
             return it, iters_max, swing_int, defl_int, cabin_int
         iters_max = max(iters_max, it)
-        s[S_T] += dt
-        s[S_X] = x_new
-        s[S_V] = v_new
-        s[S_A] = a
-        s[S_L] = lp_new
-        s[S_LD] = lpd_new
-        s[S_LDD] = lpdd
-        s[S_FP] = fp_new
+        _put_inputs(s, dt, a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new)
         th = y[n]
         w = _midspan(n, y)
         wdyn = w - quasi_static_midspan(p, n, wk[0:n])
@@ -742,8 +751,8 @@ def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out,
 @cached_njit
 def env_step_rows_serial(pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                          trace):
-    """Advance every crane of the batch by one control step, crane by crane (the reference of the chunked
-    :func:`env_step_serial`: the same numbers; kept for the tests and the benchmarks)."""
+    """Advance every crane of the batch by one control step, crane by crane: the single env's step, with the
+    numbers of the chunked :func:`env_step_serial` to the bit."""
     for b in range(state.shape[0]):
         _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                       trace)
@@ -866,14 +875,7 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
         for k in range(nsub):
             a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, resolve = _substep_inputs(
                 s, u, hoist_cmd, st, ep, step * nsub + k, nsub, dt, drive, hoist_control, auto_hoist, knocks)
-            s[S_T] += dt
-            s[S_X] = x_new
-            s[S_V] = v_new
-            s[S_A] = a
-            s[S_L] = lp_new
-            s[S_LD] = lpd_new
-            s[S_LDD] = lpdd
-            s[S_FP] = fp_new
+            _put_inputs(s, dt, a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new)
             o = be + _HEAD + (k + 1) * _BLOCK
             _put_block(E, o, j, s)
             E[o + U_RESOLVE + j] = 1.0 if resolve else 0.0
