@@ -392,3 +392,14 @@ def test_ppo_learns_256_steps_on_the_batched_env():
     assert model.num_timesteps == 256
     assert len(model.ep_info_buffer) >= 4 and all(ep["l"] == 30 for ep in model.ep_info_buffer)
     env.close()
+
+
+def test_more_modes_than_the_chunked_kernel_holds_is_a_clear_error():
+    from crane_env import CraneParams
+    from crane_env.physics.lanes import MAX_MODES
+
+    with pytest.raises(ValueError, match=rf"params.n_modes must be in \[1, {MAX_MODES}\].*got {MAX_MODES + 1}"):
+        LadleCraneVectorEnv(2, params=CraneParams(n_modes=MAX_MODES + 1))
+    env = crane_env.LadleCraneEnv(params=CraneParams(n_modes=MAX_MODES + 1))  # the single env takes any number
+    env.reset(seed=0)
+    assert np.isfinite(env.step(np.array([0.5]))[1])

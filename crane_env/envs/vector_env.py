@@ -59,6 +59,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..physics import checks
+from ..physics.lanes import MAX_MODES
 from .batch import CraneBatch
 from .config import EnvConfig
 from .kernel import O_ITERS, O_REWARD, OUT_NAMES, TRACE_NAMES, env_step_parallel, env_step_serial
@@ -249,6 +250,10 @@ class LadleCraneVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
         b = self.num_envs
+        if config.params.n_modes > MAX_MODES:
+            raise ValueError(f"LadleCraneVectorEnv: params.n_modes must be in [1, {MAX_MODES}] (the chunked kernel "
+                             f"reserves {MAX_MODES} rows per modal array), got {config.params.n_modes}; the single "
+                             "env LadleCrane-v0 takes any number of modes")
         self._batch = CraneBatch(config, b)
         if b >= self.parallel_threshold:
             select_threading_layer(threading_layer)
