@@ -219,7 +219,7 @@ def coupled_corrections(mt, md, sq, st_eff, jtt, jrr, r_th, r_r, ey0, ea, ed, dy
     return a1 * s_proj + b1, a2 * t_proj + b2, (-r_th + st_eff * s_proj) / jtt, (-r_r - md * t_proj) / jrr
 
 
-@cached_njit(inline="always")
+@cached_njit
 def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work):
     """Solve the equations of motion for ddy at the state (y, dy), trolley kinematics (x_c, v_c, a_c), pendulum
     length, rate and acceleration (lp, lpd, lpdd) and force per payload mass fp.
@@ -238,7 +238,7 @@ def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work):
         ddy[i] = delta[i]
 
 
-@cached_njit(inline="always")
+@cached_njit
 def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gamma, tol, max_iter, work):
     """One Newmark step of the crane to a trolley state (x_c, v_c, a_c), pendulum length (lp, lpd, lpdd) and
     payload force per mass fp at the end of the step.
