@@ -479,3 +479,32 @@ def test_command_line_numbers_in_e_notation_are_numbers():
     values = hyperparams.parse_key_values(["learning_rate=1e-4", "clip_range=lin_0.2", "policy=MlpPolicy",
                                            "gamma=0.99"], "-p")
     assert values == {"learning_rate": 1e-4, "clip_range": "lin_0.2", "policy": "MlpPolicy", "gamma": 0.99}
+
+
+def test_a_failing_run_still_closes_its_envs(tmp_path, monkeypatch):
+    """An error inside the run (here: the model's constructor) propagates, and train() has closed the training and
+    evaluation envs (SubprocVecEnv workers would otherwise outlive it)."""
+    closed = []
+    real_make_vec = experiment.make_vec
+
+    def recording_make_vec(*args, **kwargs):
+        venv = real_make_vec(*args, **kwargs)
+        close = venv.close
+
+        def recorded_close():
+            closed.append(venv)
+            close()
+
+        venv.close = recorded_close
+        return venv
+
+    def broken_algo(name):
+        def construct(*args, **kwargs):
+            raise RuntimeError("model construction failed")
+        return construct
+
+    monkeypatch.setattr(experiment, "make_vec", recording_make_vec)
+    monkeypatch.setattr(experiment, "algo_class", broken_algo)
+    with pytest.raises(RuntimeError, match="model construction failed"):
+        run_training(**ppo(tmp_path / "broken", eval_freq=128, env_kwargs=SHORT_EPISODES))
+    assert len(closed) == 2  # the training env and the evaluation env

@@ -376,10 +376,7 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
     stop was requested (``stop`` set, SIGINT/SIGTERM, KeyboardInterrupt).  The model, the normalisation and a
     checkpoint are saved either way.  ``extra_callbacks``: SB3 callbacks appended to the run's."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, ProgressBarCallback
     from stable_baselines3.common.vec_env import VecNormalize
-
-    from .callbacks import Checkpointer, PhysicsLogger, SeededEval, StopOnRequest, describe_model_file, save_checkpoint
 
     if plan.device == "cpu":
         torch.set_num_threads(plan.threads)
@@ -390,13 +387,27 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
     venv = make_vec(plan.env_id, plan.env_kwargs, plan.n_envs, plan.seed + resumed_steps, plan.vec,
                     plan.env_wrappers, plan.vec_env_wrappers)
     eval_venv = None
-    if plan.eval_freq > 0:
-        # (batched training evaluates on the batched env too: its VecEnv wrappers may need it)
-        eval_venv = make_vec(plan.env_id, plan.env_kwargs, 1, plan.seed + 10_000,
-                             "batched" if plan.vec == "batched" else "dummy", plan.env_wrappers, plan.vec_env_wrappers)
-        if nkw is not None:
-            eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False,
-                                     **{k: v for k, v in nkw.items() if k not in ("training", "norm_reward")})
+    try:
+        if plan.eval_freq > 0:
+            # (batched training evaluates on the batched env too: its VecEnv wrappers may need it)
+            eval_venv = make_vec(plan.env_id, plan.env_kwargs, 1, plan.seed + 10_000,
+                                 "batched" if plan.vec == "batched" else "dummy", plan.env_wrappers,
+                                 plan.vec_env_wrappers)
+            if nkw is not None:
+                eval_venv = VecNormalize(eval_venv, training=False, norm_reward=False,
+                                         **{k: v for k, v in nkw.items() if k not in ("training", "norm_reward")})
+        return _learn(plan, cls, nkw, resumed_steps, venv, eval_venv, extra_callbacks, stop)
+    finally:  # whatever happens (a finished run, an interruption, an error), the envs' workers are stopped
+        _close(venv, eval_venv)
+
+
+def _learn(plan: RunPlan, cls, nkw, resumed_steps, venv, eval_venv, extra_callbacks, stop) -> int:
+    """train()'s run on its envs (which train() closes)."""
+    from stable_baselines3.common.callbacks import CallbackList, ProgressBarCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .callbacks import Checkpointer, PhysicsLogger, SeededEval, StopOnRequest, describe_model_file, save_checkpoint
+
     run_dir = plan.run_dir
     tb = {"tensorboard_log": str(run_dir / "tb"), "verbose": plan.verbose, "device": plan.device}
     if plan.checkpoint is None:
@@ -451,7 +462,6 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
     remaining = plan.timesteps - model.num_timesteps
     if remaining <= 0:
         print(f"{run_dir}: already at step {model.num_timesteps} >= --timesteps {plan.timesteps}; nothing to do")
-        _close(venv, eval_venv)
         return 0
     interrupted = False
     try:
@@ -474,7 +484,6 @@ def train(plan: RunPlan, *, extra_callbacks=(), stop: threading.Event | None = N
                    num_timesteps=int(model.num_timesteps))
     describe_model_file(run_dir / "model.zip", run_dir, vn)
     save_checkpoint(model, run_dir)
-    _close(venv, eval_venv)
     saved = f"{run_dir / 'model.zip'}" + (f" and {run_dir / 'vecnormalize.pkl'}" if vn is not None else "")
     if interrupted:
         print(f"\ntraining interrupted at step {model.num_timesteps} of {plan.timesteps}: saved {saved} and a "
