@@ -823,6 +823,20 @@ def _put_block(E, o, j, s):
     E[o + U_FP + j] = s[S_FP]
 
 
+@cached_njit(inline="always")
+def _load_inputs(S, bs, E, kin, acc, nl):
+    """The lanes' input rows from the substep-end blocks: the kinematics (trolley position and speed, pendulum
+    length and rate, force per payload mass) of the block at ``kin``, the accelerations of the block at ``acc``."""
+    for j in range(nl):
+        S[_U(bs + _XC + j)] = E[_U(kin + U_X + j)]
+        S[_U(bs + _VC + j)] = E[_U(kin + U_V + j)]
+        S[_U(bs + _AC + j)] = E[_U(acc + U_A + j)]
+        S[_U(bs + _LP + j)] = E[_U(kin + U_L + j)]
+        S[_U(bs + _LPD + j)] = E[_U(kin + U_LD + j)]
+        S[_U(bs + _LPDD + j)] = E[_U(acc + U_LDD + j)]
+        S[_U(bs + _FPR + j)] = E[_U(kin + U_FP + j)]
+
+
 @cached_njit(error_model="numpy")
 def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                     trace, S3, M3, E3):
@@ -890,23 +904,10 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
             if r:
                 count += 1
         if count > 0:  # initial_acceleration at the old kinematics with the new accelerations
-            for j in range(nl):
-                S[_U(bs + _XC + j)] = E[_U(o + U_X + j)]
-                S[_U(bs + _VC + j)] = E[_U(o + U_V + j)]
-                S[_U(bs + _AC + j)] = E[_U(w + U_A + j)]
-                S[_U(bs + _LP + j)] = E[_U(o + U_L + j)]
-                S[_U(bs + _LPD + j)] = E[_U(o + U_LD + j)]
-                S[_U(bs + _LPDD + j)] = E[_U(w + U_LDD + j)]
-                S[_U(bs + _FPR + j)] = E[_U(o + U_FP + j)]
+            _load_inputs(S, bs, E, o, w, nl)
             initial_acceleration_chunk(S, bs, M, bm, n, nl, fast_trig)
+        _load_inputs(S, bs, E, w, w, nl)
         for j in range(nl):
-            S[_U(bs + _XC + j)] = E[_U(w + U_X + j)]
-            S[_U(bs + _VC + j)] = E[_U(w + U_V + j)]
-            S[_U(bs + _AC + j)] = E[_U(w + U_A + j)]
-            S[_U(bs + _LP + j)] = E[_U(w + U_L + j)]
-            S[_U(bs + _LPD + j)] = E[_U(w + U_LD + j)]
-            S[_U(bs + _LPDD + j)] = E[_U(w + U_LDD + j)]
-            S[_U(bs + _FPR + j)] = E[_U(w + U_FP + j)]
             S[_U(bs + _ACTIVE + j)] = E[_U(be + L_ALIVE + j)]
         newmark_substep_chunk(S, bs, M, bm, n, nl, dt, beta, gamma, tol, max_iter, fast_trig)
         for j in range(nl):
