@@ -46,7 +46,6 @@ import numpy as np
 from numba import prange
 
 from ._jit import cached_njit
-from .params import CraneParams
 from .equations import (
     STATUS_NON_FINITE,
     STATUS_NOT_CONVERGED,
@@ -70,6 +69,7 @@ from .params import (
     P_PAYLOAD,
     P_TROLLEY,
     PACKED,
+    CraneParams,
 )
 
 __all__ = ["CHUNK", "LANES", "MAX_MODES", "array_row", "chunk_arrays", "initial_acceleration_chunk",
@@ -542,11 +542,8 @@ def to_chunks(pk, inputs, y, dy, ddy, n):
 
     for k in range(7):
         put(scalars, R_XC + k, inputs[:, k])
-    for k in range(P_HEADER):
-        put(scalars, R_P + k, pk[:, k])
-    for j, name in enumerate(PACKED.arrays):
-        for i in range(n):
-            put(modes, array_row(name) + i, pk[:, P_HEADER + j * n + i])
+    for b in range(batch):
+        put_params(scalars, modes, b, pk[b], n)
     for name, values in (("y", y), ("dy", dy), ("ddy", ddy)):
         for i in range(n + 2):
             put(modes, array_row(name) + i, values[:, i])
