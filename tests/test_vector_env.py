@@ -149,12 +149,22 @@ def test_kernel_chooser_follows_the_faster_kernel_with_bounded_probing():
     for _ in range(300):
         chooser()
     assert chooser.name == "parallel"
-    assert 3 <= calls.count("serial") <= 12  # probes back off: 16, 32, 64, ... calls apart
+    # probes back off: 16, 32, 64, ... calls apart, PROBE_CALLS calls each
+    assert 3 <= calls.count("serial") <= 6 * chooser.PROBE_CALLS
     cost.update(serial=0.2, parallel=3.0)  # e.g. other processes now occupy the cores
     calls.clear()
     for _ in range(300):
         chooser()
-    assert chooser.name == "serial" and calls[-100:].count("parallel") <= 4
+    assert chooser.name == "serial" and calls[-100:].count("parallel") <= 2 * chooser.PROBE_CALLS
+    cost.update(serial=3.0, parallel=0.2)
+    for _ in range(300):
+        chooser()
+    assert chooser.name == "parallel"
+    cost.update(parallel=30.0)  # in use and 10x slower than serial last measured: probed at once, not 1024 later
+    calls.clear()
+    for _ in range(20):
+        chooser()
+    assert chooser.name == "serial" and calls[-5:] == ["serial"] * 5
     fixed = _KernelChooser(adaptive=False)
     assert fixed.name == "parallel"
 

@@ -52,7 +52,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ..physics._jit import cached_njit
+from ..physics._jit import cached_njit, row_view
 from ..physics.equations import (
     STATUS_NON_FINITE,
     STATUS_NOT_CONVERGED,
@@ -463,11 +463,10 @@ def _splitmix(z):
 
 
 @cached_njit(inline="always")
-def _gaussian(key, sample, channel):
-    """A standard normal number that depends only on (key, sample, channel): SplitMix64 hashes and Box-Muller.
-    The episode's key comes from the env's ``np_random`` at reset, so the same seed gives the same noise and a
-    sample held over several control steps keeps its noise."""
-    z = _splitmix(_splitmix(np.uint64(key)) + np.uint64(sample) * np.uint64(N_QUANTITIES) + np.uint64(channel))
+def _gaussian_keyed(episode_hash, sample, channel):
+    """:func:`_gaussian` from the episode key's first hash, ``_splitmix(key)`` (the same for every sample and
+    channel of the episode: computed once per reading)."""
+    z = _splitmix(episode_hash + np.uint64(sample) * np.uint64(N_QUANTITIES) + np.uint64(channel))
     z2 = _splitmix(z)
     u1 = (float(z >> np.uint64(11)) + 0.5) * _TWO_POW_M53
     u2 = float(z2 >> np.uint64(11)) * _TWO_POW_M53
@@ -475,24 +474,44 @@ def _gaussian(key, sample, channel):
 
 
 @cached_njit(inline="always")
+def _gaussian(key, sample, channel):
+    """A standard normal number that depends only on (key, sample, channel): SplitMix64 hashes and Box-Muller.
+    The episode's key comes from the env's ``np_random`` at reset, so the same seed gives the same noise and a
+    sample held over several control steps keeps its noise."""
+    return _gaussian_keyed(_splitmix(np.uint64(key)), sample, channel)
+
+
+@cached_njit(inline="always")
 def _measure(st, ep, g, sens, q):
     """What the sensors report at global substep g, into ``q``: each sensed quantity's latest sample (taken
     every period_substeps, seen latency_substeps later; before the first one arrives, the reset's) plus its
-    Gaussian noise; target_error and rope_target_error follow from the measured position and rope length."""
+    Gaussian noise; target_error and rope_target_error follow from the measured position and rope length.
+
+    Substep g's slot in the history is g mod history_length, and history_length > latency + period - 1 for every
+    quantity (EnvConfig), so each sample's slot follows from it by one subtraction and at most one wrap: one
+    integer division per reading, one more per quantity sampled slower than every substep."""
     hist = int(st[SET_HISTORY])
-    key = int(ep[EP_NOISE_KEY])
+    episode_hash = _splitmix(np.uint64(int(ep[EP_NOISE_KEY])))
+    g_slot = g % hist
     for k in range(N_QUANTITIES):
         if k == Q_TARGET_ERROR or k == Q_ROPE_ERROR:
             continue
         lat = int(st[SET_LATENCY + k])
         per = int(st[SET_PERIOD + k])
         at = g - lat
-        sample = 0 if at < 0 else at // per
-        slot = (sample * per) % hist
+        if at < 0:
+            sample = 0
+            slot = 0
+        else:
+            # sample = at // per; its slot (sample * per) mod hist = (g mod hist) - lat - (at mod per), wrapped
+            sample = at if per == 1 else at // per
+            slot = g_slot - lat - (at - sample * per)
+            if slot < 0:
+                slot += hist
         value = sens[slot * N_QUANTITIES + k]
         sigma = st[SET_NOISE + k]
         if sigma > 0.0:
-            value += sigma * _gaussian(key, sample, k)
+            value += sigma * _gaussian_keyed(episode_hash, sample, k)
         q[k] = value
     q[Q_TARGET_ERROR] = ep[EP_TARGET] - q[Q_X]
     q[Q_ROPE_ERROR] = ep[EP_ROPE_TARGET] - q[Q_ROPE]
@@ -729,22 +748,22 @@ def _finish_step(p, n, s, st, ep, ctrl, weights, ph, fl, wk, sens, ob, status, i
 def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
                   trace):
     """One control step of crane b, crane by crane (the reference of the chunked step)."""
-    p = pk[b]
-    s = state[b]
-    st = settings[b]
-    ep = episode[b]
-    wk = work[b]
-    bk = backup[b]
-    sens = sensors[b]
+    p = row_view(pk, b)
+    s = row_view(state, b)
+    st = row_view(settings, b)
+    ep = row_view(episode, b)
+    wk = row_view(work, b)
+    bk = row_view(backup, b)
+    sens = row_view(sensors, b)
     n = int(p[P_NMODES])
     for i in range(s.shape[0]):
         bk[i] = s[i]
     status, iters, swing_int, defl_int, cabin_int = _substeps(p, n, s, cmd[b, 0], cmd[b, 1], st, ep, ctrl, wk, sens,
-                                                              trace[b])
+                                                              row_view(trace, b))
     if status != STATUS_OK:
         for i in range(s.shape[0]):
             s[i] = bk[i]
-    _finish_step(p, n, s, st, ep, ctrl, weights, out[b], flags[b], wk, sens, obs[b], status, iters, swing_int,
+    _finish_step(p, n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b), wk, sens, row_view(obs, b), status, iters, swing_int,
                  defl_int, cabin_int)
 
 
@@ -868,10 +887,10 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
     # ---- per lane: the state into the lanes, every substep's inputs
     for j in range(nl):
         b = b0 + j
-        s = state[b]
-        st = settings[b]
-        ep = episode[b]
-        bk = backup[b]
+        s = row_view(state, b)
+        st = row_view(settings, b)
+        ep = row_view(episode, b)
+        bk = row_view(backup, b)
         for i in range(s.shape[0]):
             bk[i] = s[i]
         for i in range(m):
@@ -943,15 +962,16 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
     # ---- per lane: integrals, sensors, trace, the state back into its row, the step's outputs
     for j in range(nl):
         b = b0 + j
-        s = state[b]
-        st = settings[b]
-        ep = episode[b]
-        sens = sensors[b]
+        s = row_view(state, b)
+        st = row_view(settings, b)
+        ep = row_view(episode, b)
+        sens = row_view(sensors, b)
         status = int(E[be + L_STATUS + j])
         done = int(E[be + L_FAILED + j])
         sensing = st[SET_SENSORS] > 0.5
         record = st[SET_RECORD] > 0.5
-        g0 = int(ep[EP_STEP]) * nsub
+        hist = int(st[SET_HISTORY])
+        slot = (int(ep[EP_STEP]) * nsub) % hist  # the history slot of substep end k + 1: slot + 1 + k, wrapped
         iters_max = 0
         swing_int = 0.0
         defl_int = 0.0
@@ -966,14 +986,14 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
             defl_int += (wdyn * 1e3) * (wdyn * 1e3) * dt
             cabin_int += cab * cab * dt
             if sensing:
-                slot = (g0 + k + 1) % int(st[SET_HISTORY])
+                slot = slot + 1 if slot + 1 < hist else 0
                 _quantity_values(ep, E[w + U_X], E[w + U_V], E[w + U_L], E[w + U_LD], th, E[w + U_THD], E[w + U_W],
                                  E[w + U_WD], cab, sens[slot * N_QUANTITIES:(slot + 1) * N_QUANTITIES])
             if record:
                 _trace_values(ep, E[w + U_T], E[w + U_X], E[w + U_V], E[w + U_A], th, E[w + U_THD], E[w + U_W],
-                              wdyn, cab, E[w + U_L], E[w + U_LD], E[w + U_FP], trace[b, k])
+                              wdyn, cab, E[w + U_L], E[w + U_LD], E[w + U_FP], row_view(row_view(trace, b), k))
         if status != STATUS_OK:
-            bk = backup[b]
+            bk = row_view(backup, b)
             for i in range(s.shape[0]):
                 s[i] = bk[i]
         else:
@@ -981,7 +1001,7 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
                 s[S_Y + i] = M[bm + _Y + i * LANES + j]
                 s[S_Y + m + i] = M[bm + _DY + i * LANES + j]
                 s[S_Y + 2 * m + i] = M[bm + _DDY + i * LANES + j]
-        _finish_step(pk[b], n, s, st, ep, ctrl, weights, out[b], flags[b], work[b], sens, obs[b], status, iters_max,
+        _finish_step(row_view(pk, b), n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b), row_view(work, b), sens, row_view(obs, b), status, iters_max,
                      swing_int, defl_int, cabin_int)
 
 

@@ -104,10 +104,13 @@ class _KernelChooser:
     with other busy processes a thread of the parallel region is often descheduled and the whole step waits for
     it (measured: 10-20x slower than serial at load 7 on 2 cores), while on an idle machine it is about 2x faster.
     So the wall time of each call is tracked (exponential average) and the other kernel is probed now and then
-    (two calls, the faster one counts), with the probe interval doubling each time the probe loses (16 .. 1024
-    calls), which bounds the cost of probing a bad choice to a few per cent."""
+    (``PROBE_CALLS`` calls, the fastest one counts: measured at B = 1024, the threaded kernel's first two calls
+    after a stretch of serial ones take up to twice its usual time, while the second core wakes up), with the
+    probe interval doubling each time the probe loses (16 .. 1024 calls), which bounds the cost of probing a bad
+    choice to a few per cent; and at once when the kernel in use runs 1.5x slower than the other one last did."""
 
     MIN_INTERVAL, MAX_INTERVAL = 16, 1024
+    PROBE_CALLS = 4
 
     def __init__(self, adaptive: bool):
         self.kernels = (env_step_serial, env_step_parallel)
@@ -132,7 +135,7 @@ class _KernelChooser:
             return
         self.calls += 1
         if self.probe_left == 0 and self.calls >= self.next_probe:
-            self.probe_left = 2
+            self.probe_left = self.PROBE_CALLS
             self.probe_best = math.inf
         k = 1 - self.current if self.probe_left else self.current
         t0 = self.clock()
@@ -155,7 +158,12 @@ class _KernelChooser:
                 self.next_probe = self.calls + self.interval
         else:
             m = self.mean[k]
-            self.mean[k] = dt if m is None else 0.8 * m + 0.2 * dt
+            self.mean[k] = m = dt if m is None else 0.8 * m + 0.2 * dt
+            other = self.mean[1 - k]
+            if other is not None and m > 1.5 * other and self.next_probe > self.calls + 1:
+                # the kernel in use got much slower than the other was: probe it again now
+                self.interval = self.MIN_INTERVAL
+                self.next_probe = self.calls + 1
 
 
 # Info layout: the kernel's output columns as LadleCraneEnv infos name them (minus "reward"), then the rest.

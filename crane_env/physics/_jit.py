@@ -17,8 +17,11 @@ import hashlib
 from functools import lru_cache
 from pathlib import Path
 
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
 from numba.core.caching import FunctionCache
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 #: The package's modules with compiled code, relative to the ``crane_env`` folder.
 JIT_SOURCES = (
@@ -74,3 +77,34 @@ def cached_njit(*args, **options):
     if args and callable(args[0]):
         return decorate(args[0])
     return decorate
+
+
+@intrinsic
+def row_view(typingctx, array, index):
+    """``array[index]`` for a C-contiguous array of 2 or more dimensions, as a view that holds no reference.
+
+    numba's own ``array[index]`` view shares the array's reference count, so making one (and dropping it) is an
+    atomic increment and decrement of that count: in the step kernels, a dozen views per crane per step cost about
+    a tenth of the step, and more with threads (both cores update the same count).  This view has no memory owner
+    (meminfo NULL, so numba's reference counting skips it); it is valid only while ``array`` is alive, which for
+    the kernels' arguments is the whole call.  No bounds check: ``index`` must be in [0, len(array))."""
+    if not (isinstance(array, types.Array) and array.ndim >= 2 and array.layout == "C"
+            and isinstance(index, types.Integer)):
+        return None
+    result = types.Array(array.dtype, array.ndim - 1, "C")
+
+    def codegen(context, builder, signature, args):
+        array_type, index_type = signature.args
+        source = make_array(array_type)(context, builder, args[0])
+        i = context.cast(builder, args[1], index_type, types.intp)
+        shape = cgutils.unpack_tuple(builder, source.shape)
+        strides = cgutils.unpack_tuple(builder, source.strides)
+        zero = context.get_constant(types.intp, 0)
+        data = cgutils.get_item_pointer2(context, builder, source.data, shape, strides, "C",
+                                         [i] + [zero] * (array_type.ndim - 1), wraparound=False)
+        view = make_array(result)(context, builder)
+        populate_array(view, data=data, shape=shape[1:], strides=strides[1:], itemsize=source.itemsize,
+                       meminfo=None)
+        return view._getvalue()
+
+    return result(array, index), codegen
