@@ -47,6 +47,7 @@ threaded kernel (``num_envs >= parallel_threshold``), never on import.
 
 from __future__ import annotations
 
+import collections
 import math
 import os
 import time
@@ -103,20 +104,26 @@ class _KernelChooser:
     Both compute bit-identical results (same row function), so the choice only affects speed.  On a machine shared
     with other busy processes a thread of the parallel region is often descheduled and the whole step waits for
     it (measured: 10-20x slower than serial at load 7 on 2 cores), while on an idle machine it is about 2x faster.
-    So the wall time of each call is tracked (exponential average) and the other kernel is probed now and then
-    (``PROBE_CALLS`` calls, the fastest one counts: measured at B = 1024, the threaded kernel's first two calls
-    after a stretch of serial ones take up to twice its usual time, while the second core wakes up), with the
-    probe interval doubling each time the probe loses (16 .. 1024 calls), which bounds the cost of probing a bad
-    choice to a few per cent; and at once when the kernel in use runs 1.5x slower than the other one last did."""
+    So the wall time of each call is tracked and the other kernel is probed now and then (``PROBE_CALLS`` calls,
+    the fastest one counts: measured at B = 1024, the threaded kernel's first two calls after a stretch of serial
+    ones take up to twice its usual time, while the second core wakes up); the probe wins if it beats 0.9x the
+    fastest of the kernel in use's last ``RECENT`` calls (a minimum, like the probe's: on this machine the
+    threaded kernel alternates between stretches at its own speed and stretches at the serial one's, and an
+    average would compare the probe's best with a mixture).  The probe interval doubles each time the probe loses
+    (16 .. 1024 calls), which bounds the cost of probing a bad choice to a few per cent; and the other kernel is
+    probed at once when the one in use runs (exponential average) 1.5x slower than the other's last probe."""
 
     MIN_INTERVAL, MAX_INTERVAL = 16, 1024
     PROBE_CALLS = 4
+    RECENT = 8
 
     def __init__(self, adaptive: bool):
         self.kernels = (env_step_serial, env_step_parallel)
         self.adaptive = adaptive
         self.current = 1  # start threaded
         self.mean = [None, None]
+        self.recent = (collections.deque(maxlen=self.RECENT), collections.deque(maxlen=self.RECENT))
+        self.last_probe = [None, None]
         self.warm = [False, False]
         self.calls = 0
         self.interval = self.MIN_INTERVAL
@@ -148,20 +155,27 @@ class _KernelChooser:
             self.probe_best = min(self.probe_best, dt)
             self.probe_left -= 1
             if self.probe_left == 0:
-                cur = self.mean[self.current]
-                self.mean[k] = self.probe_best
+                recent = self.recent[self.current]
+                cur = min(recent) if recent else None
+                self.last_probe[k] = self.probe_best
                 if cur is None or self.probe_best < 0.9 * cur:
                     self.current = k
                     self.interval = self.MIN_INTERVAL
+                    self.mean[k] = self.probe_best
+                    self.recent[k].clear()
+                    self.recent[k].append(self.probe_best)
                 else:
                     self.interval = min(2 * self.interval, self.MAX_INTERVAL)
                 self.next_probe = self.calls + self.interval
         else:
+            self.recent[k].append(dt)
             m = self.mean[k]
             self.mean[k] = m = dt if m is None else 0.8 * m + 0.2 * dt
-            other = self.mean[1 - k]
+            other = self.last_probe[1 - k]
             if other is not None and m > 1.5 * other and self.next_probe > self.calls + 1:
-                # the kernel in use got much slower than the other was: probe it again now
+                # the kernel in use got much slower than the other was: probe it again now, against its latest
+                self.recent[k].clear()
+                self.recent[k].append(dt)
                 self.interval = self.MIN_INTERVAL
                 self.next_probe = self.calls + 1
 

@@ -20,11 +20,12 @@ from pathlib import Path
 from numba import njit, types
 from numba.core import cgutils
 from numba.core.caching import FunctionCache
-from numba.extending import intrinsic
+from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
 #: The package's modules with compiled code, relative to the ``crane_env`` folder.
 JIT_SOURCES = (
+    "physics/_jit.py",
     "physics/params.py",
     "physics/layout.py",
     "physics/newmark.py",
@@ -79,15 +80,29 @@ def cached_njit(*args, **options):
     return decorate
 
 
-@intrinsic
-def row_view(typingctx, array, index):
+def row_view(array, index):
     """``array[index]`` for a C-contiguous array of 2 or more dimensions, as a view that holds no reference.
 
     numba's own ``array[index]`` view shares the array's reference count, so making one (and dropping it) is an
     atomic increment and decrement of that count: in the step kernels, a dozen views per crane per step cost about
     a tenth of the step, and more with threads (both cores update the same count).  This view has no memory owner
     (meminfo NULL, so numba's reference counting skips it); it is valid only while ``array`` is alive, which for
-    the kernels' arguments is the whole call.  No bounds check: ``index`` must be in [0, len(array))."""
+    the kernels' arguments is the whole call.  No bounds check: ``index`` must be in [0, len(array)).
+
+    Called from Python (e.g. a kernel's ``py_func``), it is ``array[index]``."""
+    return array[index]
+
+
+@overload(row_view, inline="always")
+def _row_view_overload(array, index):
+    if isinstance(array, types.Array) and array.ndim >= 2 and array.layout == "C" and isinstance(index, types.Integer):
+        return lambda array, index: _row_view(array, index)
+    return None
+
+
+@intrinsic
+def _row_view(typingctx, array, index):
+    """The compiled form of :func:`row_view`."""
     if not (isinstance(array, types.Array) and array.ndim >= 2 and array.layout == "C"
             and isinstance(index, types.Integer)):
         return None
