@@ -39,6 +39,9 @@ N_MODES = 5
 def instruction_mix(dispatcher) -> tuple[int, int]:
     """(packed, scalar) double-precision arithmetic/move instructions in the compiled code of ``dispatcher``
     (compiled afresh from its Python source for its signatures: numba shows no assembly for cached code)."""
+    if not dispatcher.signatures:
+        raise RuntimeError(f"instruction_mix: {dispatcher.py_func.__name__} has not been compiled in this process "
+                           "(call it once first: compile_callees)")
     options = {k: v for k, v in dispatcher.targetoptions.items() if k not in ("cache", "nopython")}
     fresh = numba.njit(**options)(dispatcher.py_func)
     for sig in dispatcher.signatures:
@@ -62,6 +65,26 @@ chunks = lanes.chunk_arrays(4, 5)
 fresh = numba.njit(error_model="numpy", debug=True)(lanes._run_serial.py_func)
 fresh(chunks[0], chunks[1], 5, 4, 0.02, 0.25, 0.5, 1e-10, 25, 1, True, True)
 """
+
+
+def compile_callees() -> None:
+    """Call the functions the instruction mix reads that only compiled code calls (the lanes' solve functions,
+    the chunk step): loaded with their callers from numba's cache, they have no signatures in this process until
+    called once, with the argument types their callers give them (arrays, int64 offsets and counts, float
+    coefficients, a bool; zeroed chunks: the numbers do not matter here)."""
+    from crane_env.envs import kernel
+    from crane_env.envs.vector_env import LadleCraneVectorEnv
+
+    scalars, modes = (a.reshape(-1) for a in lanes.chunk_arrays(lanes.LANES, N_MODES))
+    for fn in (lanes._mode_values_chunk, lanes._residual_and_solve):
+        fn(scalars, 0, modes, 0, N_MODES, lanes.LANES, 0.0, 0.0, False)
+    lanes.initial_acceleration_chunk(scalars, 0, modes, 0, N_MODES, lanes.LANES, False)
+    lanes.newmark_substep_chunk(scalars, 0, modes, 0, N_MODES, lanes.LANES, *NEWMARK[:4], 2, False)
+    env = LadleCraneVectorEnv(lanes.LANES)
+    env.reset(seed=0)
+    kernel._env_step_chunk(0, *env._batch.kernel_args)
+    kernel._env_step_one(0, *env._batch.row_kernel_args)
+    env.close()
 
 
 def vectoriser_remarks() -> collections.Counter:
@@ -238,6 +261,7 @@ def main(argv=None) -> int:
     say("|---|---|---|")
     from crane_env.envs import kernel
 
+    compile_callees()
     for label, dispatcher in (("lanes: `_mode_values_chunk` (both sin/cos variants)", lanes._mode_values_chunk),
                               ("lanes: `_residual_and_solve`", lanes._residual_and_solve),
                               ("lanes: `newmark_substep_chunk` (its Newmark loops)", lanes.newmark_substep_chunk),

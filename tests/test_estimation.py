@@ -3,6 +3,7 @@
 against the true state of a noisy LadleCraneField-v0 run (read from info, which the estimator never sees), and
 the controllers in the field env."""
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -48,6 +49,12 @@ def _run_estimator(env, estimator, steps, options, command=_open_loop_command):
         obs, _, _, _, info = env.step(action)
         estimator.update(state, reader.decode(obs))
         out.append((info, estimator.estimates(state)))
+        if k % 50 == 0:  # the MPC's one-pass form gives both
+            predicted, now = estimator.predict_and_estimates(state)
+            alone = estimator.predict(state)
+            assert all(np.array_equal(getattr(predicted, f.name), getattr(alone, f.name))
+                       for f in dataclasses.fields(alone))
+            assert all(np.array_equal(now[key], out[-1][1][key]) for key in now)
     return out
 
 

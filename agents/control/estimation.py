@@ -717,11 +717,7 @@ class FieldEstimator:
 
     def predict(self, state: np.ndarray) -> PredictedState:
         """The estimated state when a command sent now starts to act (see :class:`PredictedState`)."""
-        o = self._outputs(state)
-        return PredictedState(x=o[:, P_X], v=o[:, P_V], a=o[:, P_A], w=o[:, P_W], theta=o[:, P_TH],
-                              omega=o[:, P_OM], length=o[:, P_LEN], length_rate=o[:, P_LRATE], T=o[:, P_T],
-                              delay=o[:, P_DELAY], horizon=o[:, P_HORIZON], target=o[:, E_TARGET],
-                              offset=o[:, E_OFFSET], lag_mean=o[:, E_T])
+        return self._predicted(self._outputs(state))
 
     def estimates(self, state: np.ndarray) -> dict:
         """The present estimate per env ((n,) arrays, SI): ``x``, ``v`` and ``drive_acceleration`` (posterior means
@@ -729,7 +725,21 @@ class FieldEstimator:
         ``rope_length``, ``length_offset`` (posterior mean) and ``pendulum_length``; the identified
         ``drive_delay`` and ``drive_time_constant`` (posterior means) and ``knocks`` (camera samples taken as
         knocks); ``offset_weights`` (n, candidates) and ``drive_weights`` (n, candidates)."""
+        return self._estimates(self._outputs(state), state)
+
+    def predict_and_estimates(self, state: np.ndarray) -> tuple[PredictedState, dict]:
+        """``(predict(state), estimates(state))`` from one run of the prediction (which both read)."""
         o = self._outputs(state)
+        return self._predicted(o), self._estimates(o, state)
+
+    @staticmethod
+    def _predicted(o: np.ndarray) -> PredictedState:
+        return PredictedState(x=o[:, P_X], v=o[:, P_V], a=o[:, P_A], w=o[:, P_W], theta=o[:, P_TH],
+                              omega=o[:, P_OM], length=o[:, P_LEN], length_rate=o[:, P_LRATE], T=o[:, P_T],
+                              delay=o[:, P_DELAY], horizon=o[:, P_HORIZON], target=o[:, E_TARGET],
+                              offset=o[:, E_OFFSET], lag_mean=o[:, E_T])
+
+    def _estimates(self, o: np.ndarray, state: np.ndarray) -> dict:
         pll = state[:, self.blocks["pll"]]
         dll = state[:, self.blocks["dll"]]
         return {"x": o[:, E_X], "v": o[:, E_V], "drive_acceleration": o[:, E_A], "swing_angle": o[:, E_TH],

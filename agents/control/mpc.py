@@ -874,8 +874,7 @@ class MPCController(Controller):
         fe, es = self.estimator, self._est_state
         fe.update(es, d, rows=~starts)
         fe.start(es, starts, d)
-        p = fe.predict(es)
-        now = fe.estimates(es)
+        p, now = fe.predict_and_estimates(es)
         c = self.config
         rope_start, rope_target = es[:, fe.blocks["rope_start"]][:, 0], es[:, fe.blocks["rope_target"]][:, 0]
         step = es[:, fe.blocks["step"]][:, 0]
