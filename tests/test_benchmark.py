@@ -1,6 +1,7 @@
 """The benchmark's suites (frozen), its done-time metric (against hand-made histories), its statistics (against
 closed forms and scipy), the lower bound, and the plug-in of a controller defined outside the repository."""
 
+import dataclasses
 import math
 import sys
 import textwrap
@@ -33,6 +34,25 @@ def test_a_scenario_digest_covers_options_seed_and_the_registered_env_arguments(
     spec = gym.spec("LadleCraneField-v0")
     monkeypatch.setitem(spec.kwargs, "hoist_max_speed", 0.3)
     assert s.digest() != base
+
+
+def test_every_scenario_can_be_done_by_a_controller_that_learns_of_a_knock_when_it_happens():
+    """No scenario ends before a causal controller could be done: its lower bound leaves the DONE_HOLD before the
+    horizon, and no knock that takes the payload out of the done test comes later than FIELD_KNOCK_MARGIN before
+    the horizon (field v1's mixed/5, seed offset 5 of the mixed family, had one at 116.7 s)."""
+    from agents.evaluation.done import DONE_HOLD
+
+    for suite in suites.SUITES.values():
+        for s in suite.scenarios:
+            config, episode = s.episode()
+            assert suites.lower_bound(config, episode) + DONE_HOLD <= s.horizon, s.name
+            assert suites.late_knocks(config, episode, s.horizon) == [], s.name
+    mixed = [s for s in suites.get_suite("field").scenarios if s.family == "mixed"]
+    v1_mixed_5 = dataclasses.replace(mixed[0], seed=mixed[0].seed + 5)
+    config, episode = v1_mixed_5.episode()
+    late = suites.late_knocks(config, episode, v1_mixed_5.horizon)
+    assert len(late) == 1 and abs(late[0] - 116.7) < 0.05
+    assert suites.FIELD_MIXED_SEED_OFFSETS == (0, 1, 2, 3, 4, 6, 7, 8)
 
 
 def test_field_suite_has_every_family_the_benchmark_names_and_unique_scenarios():
@@ -272,7 +292,7 @@ def test_suite_results_files_are_the_same_bytes_on_a_rerun_and_carry_their_prove
     assert outputs[0] == outputs[1]
     data = json.loads((tmp_path / "a" / "field_results.json").read_text())
     prov = data["provenance"]
-    assert prov["suite_version"] == 1 and prov["suite_digest"] == small.digest()
+    assert prov["suite_version"] == full.version and prov["suite_digest"] == small.digest()
     assert prov["scenario_digests"] == {s.name: s.digest() for s in picked}
     assert prov["metric_code_hash"] == bm.metric_code_hash() and prov["command"][:2] == ["evaluate.py", "--suite"]
     assert {r["controller"] for r in data["rows"]} == {"lqr", "zero"} and len(data["rows"]) == 6

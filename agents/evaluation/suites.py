@@ -26,10 +26,10 @@ import gymnasium as gym
 import crane_env  # noqa: F401  (registers the env ids the scenarios name)
 from crane_env.envs.spec import FIELD_KWARGS, NOMINAL_MOVE, RANDOMIZED_KWARGS
 
-from .done import DONE_TOLERANCE
+from .done import DONE_HOLD, DONE_TOLERANCE
 
-__all__ = ["EVALUATION_SEED_BASE", "SUITES", "SUITE_DIGESTS", "Scenario", "Suite", "get_suite", "lower_bound",
-           "trolley_time_bound"]
+__all__ = ["EVALUATION_SEED_BASE", "FIELD_KNOCK_MARGIN", "SUITES", "SUITE_DIGESTS", "Scenario", "Suite", "get_suite",
+           "late_knocks", "lower_bound", "trolley_time_bound"]
 
 #: Every evaluation seed is at least this (2^33); training seeds stay below it.
 EVALUATION_SEED_BASE = 2**33
@@ -80,6 +80,17 @@ class Scenario:
     def digest(self) -> str:
         text = json.dumps(self.config(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def episode(self):
+        """(EnvConfig, Episode): the env's validated configuration and the episode its reset draws (what the
+        benchmark runner computes the lower bound from)."""
+        from gymnasium.utils import seeding
+
+        from crane_env.envs.config import EnvConfig
+        from crane_env.envs.resets import draw_episode
+
+        config = EnvConfig(**self.env_arguments())
+        return config, draw_episode(config, seeding.np_random(self.seed)[0], dict(self.options))
 
     def env_arguments(self, **overrides) -> dict:
         """The env's keyword arguments: registered ones, then ``env_kwargs``, then the evaluation's own
@@ -148,28 +159,48 @@ FIELD_FAMILIES: dict[str, dict] = {
     "mixed": {"random_knocks": True},
 }
 FIELD_SCENARIOS_PER_FAMILY = 4
-FIELD_MIXED_SCENARIOS = 8
 FIELD_HORIZON = 120.0
+#: What every scenario of the field suite leaves after each knock that takes the payload out of the done test
+#: (one that changes its speed by more than the done tolerance): 10 s to recover (the best rival takes 8-11 s
+#: after a knock while parked) and the DONE_HOLD to hold.  A later knock makes the scenario infeasible for any
+#: controller that does not know the knock in advance (:func:`late_knocks`).
+FIELD_KNOCK_MARGIN = 10.0 + DONE_HOLD
+#: The seed offsets of the mixed family's scenarios (field v2): the first 8 from 0 without a late knock.  Offset
+#: 5 (v1's mixed/5: 1164 N s on 31.3 t, 0.037 m/s, at 116.7 s) is left out; ``tests/test_benchmark.py`` checks
+#: that no scenario of the suite has a late knock.
+FIELD_MIXED_SEED_OFFSETS = (0, 1, 2, 3, 4, 6, 7, 8)
+
+
+def late_knocks(config, episode, horizon: float, tolerance: float | None = None) -> list[float]:
+    """The times [s] of the episode's knocks that change the payload's speed by more than the done test's
+    ``tolerance`` (|J| / m_p > tol: a payload that hung still leaves the done test) later than ``horizon -
+    FIELD_KNOCK_MARGIN``: after such a knock a controller that holds the payload still and learns of the knock
+    only when it happens cannot recover and hold it still for DONE_HOLD before the horizon ends (only a payload
+    swinging the other way at that instant, by luck, could stay done across it)."""
+    tol = float(DONE_TOLERANCE if tolerance is None else tolerance)
+    mass = episode.params.payload_mass
+    return [float(t) for t, impulse in episode.knocks
+            if abs(impulse) / mass > tol and t > horizon - FIELD_KNOCK_MARGIN]
 
 
 def _field_suite() -> Suite:
     scenarios = []
     for f, (family, spec) in enumerate(FIELD_FAMILIES.items()):
-        count = FIELD_MIXED_SCENARIOS if family == "mixed" else FIELD_SCENARIOS_PER_FAMILY
+        offsets = FIELD_MIXED_SEED_OFFSETS if family == "mixed" else range(FIELD_SCENARIOS_PER_FAMILY)
         env_kwargs = dict(spec.get("env_kwargs", {}))
         if not spec.get("random_knocks"):
             env_kwargs["knock_rate"] = 0.0
-        for i in range(count):
+        for i, offset in enumerate(offsets):
             scenarios.append(Scenario("field", family, i, "LadleCraneField-v0", env_kwargs=env_kwargs,
                                       options=dict(spec.get("options", {})),
-                                      seed=EVALUATION_SEED_BASE + 1000 * (f + 1) + i, horizon=FIELD_HORIZON))
-    return Suite("field", 1, tuple(scenarios))
+                                      seed=EVALUATION_SEED_BASE + 1000 * (f + 1) + offset, horizon=FIELD_HORIZON))
+    return Suite("field", 2, tuple(scenarios))
 
 
 SUITES: dict[str, Suite] = {"ideal": _ideal_suite(), "field": _field_suite()}
 
 #: The frozen digests of every suite (``python -m agents.evaluation.suites --digests`` prints them).
-SUITE_DIGESTS: dict[str, str] = {"ideal": "b815e175028a6674", "field": "fd4e8074c381d019"}
+SUITE_DIGESTS: dict[str, str] = {"ideal": "b815e175028a6674", "field": "ce4cdc9d8a308b54"}
 
 
 def get_suite(name: str) -> Suite:
