@@ -55,6 +55,32 @@ def test_every_scenario_can_be_done_by_a_controller_that_learns_of_a_knock_when_
     assert suites.FIELD_MIXED_SEED_OFFSETS == (0, 1, 2, 3, 4, 6, 7, 8)
 
 
+def test_a_knock_after_the_horizon_does_not_bound_the_done_time():
+    """knock_parked/0's knock at 70 s bounds its done time in the suite (120 s), not in a 20 s smoke run (--quick),
+    where it never happens: there the bound is the move's, below the horizon (so no negative excess)."""
+    s = next(s for s in suites.get_suite("field").scenarios if s.name == "knock_parked/0")
+    config, episode = s.episode()
+    assert suites.lower_bound(config, episode) == 70.0
+    short = dataclasses.replace(s, horizon=20.0)
+    config, episode = short.episode()
+    assert 0.0 < suites.lower_bound(config, episode) < 20.0 - dn.DONE_HOLD
+
+
+def test_the_quick_smoke_run_gives_every_scenario_the_horizon_its_bound_needs():
+    """evaluate.py --suite --quick cuts horizons to 20 s but never below the scenario's lower bound + the hold (+10 s):
+    a hoist of 4 m at 0.15 m/s or a 24 m move cannot be done in 20 s, and their excess would be negative."""
+    from agents.evaluation.suite_report import QUICK_HORIZON, quick_scenario
+
+    horizons = {}
+    for s in suites.get_suite("field").scenarios:
+        q = quick_scenario(s)
+        config, episode = q.episode()
+        assert QUICK_HORIZON <= q.horizon <= s.horizon
+        assert suites.lower_bound(config, episode) + dn.DONE_HOLD <= q.horizon, s.name
+        horizons[s.family] = q.horizon
+    assert horizons["short_forward"] == QUICK_HORIZON and horizons["hoist_up"] > 35.0
+
+
 def test_field_suite_has_every_family_the_benchmark_names_and_unique_scenarios():
     suite = suites.get_suite("field")
     assert set(suite.families) == {"hoist_up", "hoist_down", "long_forward", "long_reverse", "short_forward",

@@ -261,6 +261,31 @@ def _clean(x):
     return x
 
 
+#: ``--quick``: the shortest horizon [s], and how much a scenario's horizon leaves after its lower bound and the
+#: done hold (so that a smoke run can be done in every scenario and never reports a negative excess).
+QUICK_HORIZON, QUICK_MARGIN = 20.0, 10.0
+
+
+def quick_scenario(scenario):
+    """The scenario of a ``--quick`` smoke run: its horizon cut to QUICK_HORIZON, or to what its lower bound
+    needs (bound + DONE_HOLD + QUICK_MARGIN, whole seconds; a knock inside the longer horizon can raise the
+    bound, hence the loop), never beyond the suite's own horizon."""
+    import dataclasses
+
+    from .done import DONE_HOLD
+    from .suites import lower_bound
+
+    horizon = min(scenario.horizon, QUICK_HORIZON)
+    for _ in range(4):
+        short = dataclasses.replace(scenario, horizon=horizon)
+        config, episode = short.episode()
+        need = min(scenario.horizon, math.ceil(lower_bound(config, episode) + DONE_HOLD + QUICK_MARGIN))
+        if need <= horizon:
+            break
+        horizon = need
+    return short
+
+
 def suite_main(args, argv, learned_entries: list) -> int:
     """``evaluate.py --suite``: run, print, write (into ``args.out`` or a fresh scratch folder), plot, and with
     ``--update-readme`` rewrite the README's ``benchmark_<suite>`` block."""
@@ -272,11 +297,9 @@ def suite_main(args, argv, learned_entries: list) -> int:
 
     suite = get_suite(args.suite)
     if args.quick:  # a smoke run: one scenario per family, a short horizon, the env's physics step
-        import dataclasses
-
         firsts = {}
         for s in suite.scenarios:
-            firsts.setdefault(s.family, dataclasses.replace(s, horizon=min(s.horizon, 20.0)))
+            firsts.setdefault(s.family, quick_scenario(s))
         suite = Suite(suite.name, suite.version, tuple(firsts.values()))
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix=f"ladlecrane-{suite.name}-"))
     report_dir = os.path.relpath(out.resolve(), README.parent)

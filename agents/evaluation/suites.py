@@ -237,7 +237,8 @@ def lower_bound(config, episode, tolerance: float | None = None) -> float:
       (the distance less the tolerance) at a speed within the tolerance, plus the drive's dead time;
     * the hoist, when the rope must change length: ``hoist_start_time`` plus the same minimum time of the rope under
       the hoist's own limits;
-    * every knock after which the payload cannot still be done: its time.  Done just before the knock and again at
+    * every knock within the episode (before ``config.episode_time_limit``; a later one never happens) after
+      which the payload cannot still be done: its time.  Done just before the knock and again at
       its end (duration d) needs the payload's speed within the tolerance at both, a change of at most 2 tol; the
       knock changes it by |J| / m_p, the rope by at most d g_t |sin theta| with |l sin theta| <= 2 tol + |J| d /
       m_p (trolley and payload in the band, plus the payload's travel during the knock), l the shortest pendulum of
@@ -270,6 +271,8 @@ def _bounding_knocks(config, episode, tol: float) -> list[float]:
     g_t = 1.1 * episode.params.gravity
     out = []
     for t, impulse in episode.knocks:
+        if t >= config.episode_time_limit:
+            continue  # after the episode's end: it never happens
         dv = abs(impulse) / episode.params.payload_mass
         if dv > 2.0 * tol + d * g_t * (2.0 * tol + dv * d) / shortest:
             out.append(float(t))

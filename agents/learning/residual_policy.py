@@ -87,9 +87,8 @@ def compose(u_ff, u_rl, residual_scale: float) -> np.ndarray:
     return np.clip(u_ff + residual_scale * u_rl, -1.0, 1.0)
 
 
-def _check_scale(value) -> float:
-    return number("FeedforwardResidual", "residual_scale", value, low=0.0, high=2.0, low_open=True,
-                  unit="(fractions of a_max)")
+def _check_scale(value, owner: str = "FeedforwardResidual") -> float:
+    return number(owner, "residual_scale", value, low=0.0, high=2.0, low_open=True, unit="(fractions of a_max)")
 class FeedforwardResidual(gym.Wrapper):
     """Training-time wrapper: the agent's action is a correction to a feed-forward plan (module docstring).
 

@@ -61,12 +61,13 @@ from collections.abc import Callable
 
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from crane_env.physics.checks import number
 
 from ..control.episodes import EpisodeStarts
 from .residual_policy import compose
+from .residual_policy import _check_scale as residual_scale_checked
+from .vec_wrappers import ResidualVecEnvWrapper
 
 __all__ = ["DEFAULT_RIVAL", "ESTIMATE_SCALES", "FEATURES", "FEATURE_SIZES", "GATES", "RivalInputs", "RivalResidual",
            "RivalResidualPredictor", "crane_env_of", "make_rival"]
@@ -287,11 +288,10 @@ class RivalInputs:
 
 
 def _check_scale(value) -> float:
-    return number("RivalResidual", "residual_scale", value, low=0.0, high=2.0, low_open=True,
-                  unit="(fractions of a_max)")
+    return residual_scale_checked(value, "RivalResidual")
 
 
-class RivalResidual(VecEnvWrapper):
+class RivalResidual(ResidualVecEnvWrapper):
     """Training-time VecEnv wrapper: the agent's action is a correction to a classical rival's command (module
     docstring), for every env of the batch; the rival's per-env state restarts when an env resets.
 
@@ -309,8 +309,11 @@ class RivalResidual(VecEnvWrapper):
 
     Observation: ``Box(-inf, inf, (n_inputs,))``; action ``Box(-1, 1, (1,))``, the correction u_rl.  Each info
     carries ``rival_action`` and ``residual_action``; ``info["terminal_observation"]`` the inputs of the
-    episode's last observation (the rival run on it).
+    episode's last observation (the rival run on it).  The step: :class:`ResidualVecEnvWrapper`.
     """
+
+    owner = "RivalResidual"
+    base_key = "rival_action"
 
     def __init__(self, venv, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
                  features=FEATURES, residual_scale: float = 0.5, residual_penalty: float = 0.0,
@@ -323,71 +326,23 @@ class RivalResidual(VecEnvWrapper):
         super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, shape=(self.rival_inputs.n_inputs,),
                                                             dtype=np.float32),
                          action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
-        self.residual_scale = _check_scale(residual_scale)
-        self.residual_penalty = number("RivalResidual", "residual_penalty", residual_penalty, low=0.0)
-        n = self.num_envs
-        self._state = self.rival_inputs.new_state(n)
-        self._u_rival = np.zeros(n)
-        self._u_rl = np.zeros(n)
-        self._applied = np.zeros(n)
-        self._inputs = np.zeros((n, self.rival_inputs.n_inputs), dtype=np.float32)
-        self._penalty_sum = np.zeros(n)
+        self._setup(residual_scale, residual_penalty, self.rival_inputs.control_dt, self.rival_inputs.n_inputs)
 
-    def reset(self):
-        obs = self.venv.reset()
-        n = self.num_envs
-        self._penalty_sum[:] = 0.0
-        self._u_rival, inputs, self._state = self.rival_inputs.inputs(obs, self.rival_inputs.new_state(n),
-                                                                      np.ones(n, dtype=bool))
-        self._inputs = inputs
-        return inputs
+    def _new_state(self, n: int):
+        return self.rival_inputs.new_state(n)
 
-    def step_async(self, actions) -> None:
-        u_rl = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
-        if not np.isfinite(u_rl).all():
-            raise ValueError(f"RivalResidual: the actions must be finite, got {u_rl.tolist()!r}")
-        self._u_rl = u_rl
-        self._applied = self.rival_inputs.correction(self._inputs, u_rl)
-        a = compose(self._u_rival, self._applied, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
-        self._state = self.rival_inputs.commit(self._state, a)
-        self.venv.step_async(a)
+    def _base(self, obs, state, starts):
+        return self.rival_inputs.inputs(obs, state, starts)
 
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
-        n = self.num_envs
-        rewards = np.asarray(rewards, dtype=np.float64).copy()
-        done_rows = np.flatnonzero(dones)
-        last = np.array(obs, dtype=np.float64)
-        for i in done_rows:
-            last[i] = infos[i]["terminal_observation"]
-        ri = self.rival_inputs
-        # every env's rival goes on (the finished ones' on their last observation, for the terminal inputs) ...
-        u_rival, inputs, state = ri.inputs(last, self._state, np.zeros(n, dtype=bool))
-        dt = ri.control_dt
-        for i in range(n):
-            info = infos[i]
-            info["rival_action"] = float(self._u_rival[i])
-            info["residual_action"] = float(self._u_rl[i])
-            if ri.gate is not None:
-                info["residual_gate"] = float(ri.gate_values(self._inputs[i:i + 1])[0])
-            if self.residual_penalty > 0.0:
-                applied = float(self._applied[i])
-                term = -self.residual_penalty * applied * applied * dt
-                info["reward_residual"] = term
-                rewards[i] += term
-                self._penalty_sum[i] += term
-                if dones[i] and "episode" in info:
-                    info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._penalty_sum[i])
-        if done_rows.size:
-            # ... and the finished ones start again on their reset observation
-            for i in done_rows:
-                infos[i]["terminal_observation"] = inputs[i].copy()
-            u0, x0, s0 = ri.inputs(np.asarray(obs)[done_rows], ri.new_state(done_rows.size),
-                                   np.ones(done_rows.size, dtype=bool))
-            u_rival[done_rows], inputs[done_rows], state[done_rows] = u0, x0, s0
-            self._penalty_sum[done_rows] = 0.0
-        self._u_rival, self._state, self._inputs = u_rival, state, inputs
-        return inputs, rewards.astype(np.float32), dones, infos
+    def _applied_correction(self, u_rl):
+        return self.rival_inputs.correction(self._inputs, u_rl)
+
+    def _sent(self, state, actions):
+        return self.rival_inputs.commit(state, actions)
+
+    def _step_info(self, i: int, info: dict) -> None:
+        if self.rival_inputs.gate is not None:
+            info["residual_gate"] = float(self.rival_inputs.gate_values(self._inputs[i:i + 1])[0])
 
 
 class RivalResidualPredictor:

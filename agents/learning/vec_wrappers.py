@@ -26,8 +26,8 @@ from crane_env.physics.checks import number, positive
 from .features import N_FINE_FEATURES, fine_feature_scales, fine_features
 from .residual_policy import N_INPUTS, _check_scale, compose, make_feedforward, residual_inputs
 
-__all__ = ["BATCHED_EQUIVALENTS", "DoneTimeReward", "EPISODE_FAMILIES", "FineFeatures", "SettleReward", "VecEpisodeMix",
-           "VecFeedforwardResidual", "VecTargetMix", "batched_base"]
+__all__ = ["BATCHED_EQUIVALENTS", "DoneTimeReward", "EPISODE_FAMILIES", "FineFeatures", "ResidualVecEnvWrapper",
+           "SettleReward", "VecEpisodeMix", "VecFeedforwardResidual", "VecTargetMix", "batched_base"]
 
 #: The batched VecEnv wrapper that ``train.py --vec batched`` uses in place of a per-env ``env_wrapper`` entry
 #: (class paths; the entry's arguments are passed on unchanged).
@@ -168,45 +168,67 @@ class VecEpisodeMix(VecEnvWrapper):
         return self.venv.step_wait()
 
 
-class VecFeedforwardResidual(VecEnvWrapper):
-    """Batched :class:`agents.learning.residual_policy.FeedforwardResidual` (same arguments, observations,
-    rewards, infos and composed actions): the agent's action is a correction u_rl to a feed-forward plan, one
-    plan per env, started again when its env resets (``info["terminal_observation"]`` carries the features of
-    the episode's last observation on the old plan, as the per-env wrapper under DummyVecEnv gives them).
-    Works over any VecEnv of LadleCrane's 9 raw observations."""
+class ResidualVecEnvWrapper(VecEnvWrapper):
+    """The step of a batched residual wrapper (:class:`agents.learning.vec_wrappers.VecFeedforwardResidual`,
+    :class:`agents.learning.rival_residual.RivalResidual`): the agent's action u_rl is a correction to a base
+    command (a plan's, a rival's), one base per env, started again when its env resets; the command sent is
+    ``compose(u_base, applied, residual_scale)``, the training-time price ``-residual_penalty * applied^2 * dt``
+    (``info["reward_residual"]``, added to the Monitor-style episode return too), and
+    ``info["terminal_observation"]`` carries the inputs of the episode's last observation on the old base.
 
-    def __init__(self, venv, feedforward: str = "zv_fast", residual_scale: float = 0.5,
-                 residual_penalty: float = 0.0):
-        if venv.observation_space.shape != (OBS_SIZE,):
-            raise ValueError(f"VecFeedforwardResidual needs LadleCrane's {OBS_SIZE} raw observations, got shape "
-                             f"{venv.observation_space.shape}")
-        super().__init__(venv, observation_space=spaces.Box(-100.0, 100.0, shape=(N_INPUTS,), dtype=np.float32),
-                         action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
-        self.residual_penalty = number("FeedforwardResidual", "residual_penalty", residual_penalty, low=0.0)
-        self.residual_scale = _check_scale(residual_scale)
-        self.feedforward_name = str(feedforward)
-        limits = {k: float(venv.get_attr(k, [0])[0]) for k in ("max_acceleration", "max_speed", "control_dt")}
-        self.control_dt = limits["control_dt"]
-        self.feedforward = make_feedforward(self.feedforward_name, **limits)
+    A subclass calls :meth:`_setup` and gives ``_base(obs, state, starts) -> (u_base (n,), inputs (n, k), state)``
+    and ``_new_state(n)``; it may give ``_applied(u_rl)`` (the correction applied, in units of residual_scale;
+    default clip(u_rl, -1, 1)), ``_sent(state, actions)`` (after the command is chosen; default: nothing) and
+    ``_step_info(i, info)`` (more info entries), and names ``owner`` (for errors) and ``base_key`` (the info key
+    of the base command)."""
+
+    owner = "ResidualVecEnvWrapper"
+    base_key = "base_action"
+
+    def _setup(self, residual_scale: float, residual_penalty: float, control_dt: float, n_inputs: int) -> None:
+        self.residual_scale = _check_scale(residual_scale, self.owner)
+        self.residual_penalty = number(self.owner, "residual_penalty", residual_penalty, low=0.0)
+        self.control_dt = float(control_dt)
         n = self.num_envs
-        self._state = None
-        self._u_ff = np.zeros(n)
+        self._state = self._new_state(n)
+        self._u_base = np.zeros(n)
         self._u_rl = np.zeros(n)
+        self._applied = np.zeros(n)
+        self._inputs = np.zeros((n, n_inputs), dtype=np.float32)
         self._penalty_sum = np.zeros(n)
 
+    # -- what a subclass gives ------------------------------------------------------------------------------------
+    def _base(self, obs, state, starts):
+        raise NotImplementedError
+
+    def _new_state(self, n: int):
+        raise NotImplementedError
+
+    def _applied_correction(self, u_rl: np.ndarray) -> np.ndarray:
+        return np.clip(u_rl, -1.0, 1.0)
+
+    def _sent(self, state, actions):
+        return state
+
+    def _step_info(self, i: int, info: dict) -> None:
+        pass
+
+    # -- the VecEnv ----------------------------------------------------------------------------------------------
     def reset(self):
         obs = self.venv.reset()
         n = self.num_envs
         self._penalty_sum[:] = 0.0
-        self._u_ff, feats, self._state = residual_inputs(self.feedforward, obs, None, np.ones(n, dtype=bool))
-        return feats
+        self._u_base, self._inputs, self._state = self._base(obs, self._new_state(n), np.ones(n, dtype=bool))
+        return self._inputs
 
     def step_async(self, actions) -> None:
         u_rl = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
         if not np.isfinite(u_rl).all():
-            raise ValueError(f"VecFeedforwardResidual: the actions must be finite, got {u_rl.tolist()!r}")
+            raise ValueError(f"{self.owner}: the actions must be finite, got {u_rl.tolist()!r}")
         self._u_rl = u_rl
-        a = compose(self._u_ff, u_rl, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
+        self._applied = self._applied_correction(u_rl)
+        a = compose(self._u_base, self._applied, self.residual_scale).astype(np.float32).reshape(self.num_envs, 1)
+        self._state = self._sent(self._state, a)
         self.venv.step_async(a)
 
     def step_wait(self):
@@ -217,30 +239,60 @@ class VecFeedforwardResidual(VecEnvWrapper):
         last = np.array(obs, dtype=np.float64)
         for i in done_rows:
             last[i] = infos[i]["terminal_observation"]
-        # every env goes on with its plan (for the finished ones: on their last observation) ...
-        u_ff, feats, state = residual_inputs(self.feedforward, last, self._state, np.zeros(n, dtype=bool))
+        # every env's base goes on (the finished ones' on their last observation, for the terminal inputs) ...
+        u_base, inputs, state = self._base(last, self._state, np.zeros(n, dtype=bool))
         for i in range(n):
             info = infos[i]
-            info["feedforward_action"] = float(self._u_ff[i])
+            info[self.base_key] = float(self._u_base[i])
             info["residual_action"] = float(self._u_rl[i])
+            self._step_info(i, info)
             if self.residual_penalty > 0.0:
-                clipped = min(1.0, max(-1.0, float(self._u_rl[i])))
-                term = -self.residual_penalty * clipped * clipped * self.control_dt
+                applied = float(self._applied[i])
+                term = -self.residual_penalty * applied * applied * self.control_dt
                 info["reward_residual"] = term
                 rewards[i] += term
                 self._penalty_sum[i] += term
                 if dones[i] and "episode" in info:
                     info["episode"] = dict(info["episode"], r=info["episode"]["r"] + self._penalty_sum[i])
         if done_rows.size:
-            # ... and the finished ones start a new plan on their reset observation
+            # ... and the finished ones start again on their reset observation
             for i in done_rows:
-                infos[i]["terminal_observation"] = feats[i].copy()
-            u0, f0, s0 = residual_inputs(self.feedforward, np.asarray(obs)[done_rows], None,
-                                         np.ones(done_rows.size, dtype=bool))
-            u_ff[done_rows], feats[done_rows], state[done_rows] = u0, f0, s0
+                infos[i]["terminal_observation"] = inputs[i].copy()
+            u0, x0, s0 = self._base(np.asarray(obs)[done_rows], self._new_state(done_rows.size),
+                                    np.ones(done_rows.size, dtype=bool))
+            u_base[done_rows], inputs[done_rows], state[done_rows] = u0, x0, s0
             self._penalty_sum[done_rows] = 0.0
-        self._u_ff, self._state = u_ff, state
-        return feats, rewards.astype(np.float32), dones, infos
+        self._u_base, self._state, self._inputs = u_base, state, inputs
+        return inputs, rewards.astype(np.float32), dones, infos
+
+
+class VecFeedforwardResidual(ResidualVecEnvWrapper):
+    """Batched :class:`agents.learning.residual_policy.FeedforwardResidual` (same arguments, observations,
+    rewards, infos and composed actions): the agent's action is a correction u_rl to a feed-forward plan, one
+    plan per env, started again when its env resets (``info["terminal_observation"]`` carries the features of
+    the episode's last observation on the old plan, as the per-env wrapper under DummyVecEnv gives them).
+    Works over any VecEnv of LadleCrane's 9 raw observations.  The step: :class:`ResidualVecEnvWrapper`."""
+
+    owner = "VecFeedforwardResidual"
+    base_key = "feedforward_action"
+
+    def __init__(self, venv, feedforward: str = "zv_fast", residual_scale: float = 0.5,
+                 residual_penalty: float = 0.0):
+        if venv.observation_space.shape != (OBS_SIZE,):
+            raise ValueError(f"VecFeedforwardResidual needs LadleCrane's {OBS_SIZE} raw observations, got shape "
+                             f"{venv.observation_space.shape}")
+        super().__init__(venv, observation_space=spaces.Box(-100.0, 100.0, shape=(N_INPUTS,), dtype=np.float32),
+                         action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
+        self.feedforward_name = str(feedforward)
+        limits = {k: float(venv.get_attr(k, [0])[0]) for k in ("max_acceleration", "max_speed", "control_dt")}
+        self.feedforward = make_feedforward(self.feedforward_name, **limits)
+        self._setup(residual_scale, residual_penalty, limits["control_dt"], N_INPUTS)
+
+    def _new_state(self, n: int):
+        return None  # residual_inputs starts every plan
+
+    def _base(self, obs, state, starts):
+        return residual_inputs(self.feedforward, obs, state, starts)
 
 
 class FineFeatures(VecEnvWrapper):
