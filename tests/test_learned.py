@@ -445,3 +445,21 @@ def test_the_field_candidate_acts_in_a_plain_predict_loop():
     assert np.all(np.isfinite(actions)) and np.all(np.abs(actions) <= 1.0)
     assert np.abs(actions).max() > 0.05  # it moves the crane
     env.close()
+
+
+def test_a_policy_refuses_an_env_that_observes_another_layout():
+    """The field candidate observes LadleCraneField-v0's quantities; bound to (or checked against) LadleCrane-v0,
+    whose observation has the same length but other quantities, it says so instead of acting on it."""
+    from crane_env.envs.spec import DEFAULT_OBSERVED, FIELD_OBSERVED
+
+    policy = load_policy("ppo_field")
+    assert policy.observed == tuple(FIELD_OBSERVED)
+    ideal = gym.make("LadleCrane-v0")
+    assert len(DEFAULT_OBSERVED) == len(FIELD_OBSERVED)  # a plain predict(obs) could not tell them apart
+    with pytest.raises(ValueError, match="trained on observations .* the env observes"):
+        policy.check_env(ideal)
+    with pytest.raises(ValueError, match="midspan_deflection|trained on observations"):
+        policy.bind(ideal)
+    policy.check_env(gym.make("LadleCraneField-v0"))  # its own env: fine
+    assert load_policy("ppo").observed == tuple(DEFAULT_OBSERVED)
+    ideal.close()

@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from crane_env.envs.spec import OBS_SIZE
+from crane_env.envs.spec import OBS_SIZE, observed_names
 
 from .features import fine_features
 from .policy_file import ObservationNormalizer, read_entry
@@ -272,6 +272,35 @@ class LearnedPolicy:
     def __repr__(self) -> str:
         return f"LearnedPolicy(algo={self.algo!r}, path='{self.path}', normalised={self.normalizer is not None})"
 
+    @property
+    def observed(self) -> tuple[str, ...]:
+        """The quantities of the observation it was trained on, in observation order: its env arguments'
+        ``observed`` over those registered for ``env_id`` (LadleCrane-v0's nine by default)."""
+        kwargs = dict(self.env_kwargs)
+        if "observed" not in kwargs:
+            import gymnasium as gym
+
+            import crane_env  # noqa: F401  (registers the env ids)
+
+            try:
+                kwargs = {**gym.spec(self.env_id).kwargs, **kwargs}
+            except gym.error.Error:
+                pass
+        return observed_names(kwargs.get("observed"))
+
+    def check_env(self, env) -> None:
+        """ValueError unless ``env`` (a crane env, a wrapper of one, or a LadleCraneVectorEnv) observes what this
+        policy was trained on, in the same order.  A plain ``predict(obs)`` cannot tell an observation of another
+        layout with the same length; call this (or :meth:`bind`, which does) once for the env you run it on."""
+        config = getattr(getattr(env, "unwrapped", env), "config", None)
+        if config is None:
+            raise ValueError(f"LearnedPolicy.check_env: {env!r} is not a crane env (no .config)")
+        if tuple(config.observed) != self.observed:
+            missing = [q for q in self.observed if q not in config.observed]
+            raise ValueError(f"LearnedPolicy {self.path.name}: trained on observations {list(self.observed)}, the "
+                             f"env observes {list(config.observed)}"
+                             + (f" (it has no {', '.join(missing)})" if missing else ""))
+
     def _network(self, inputs, deterministic: bool = True):
         """The model's action for network inputs (the frozen statistics applied first)."""
         return self.model.predict(self.normalize_obs(inputs), deterministic=deterministic)[0]
@@ -279,8 +308,11 @@ class LearnedPolicy:
     def bind(self, env) -> LearnedPolicy:
         """For a policy trained on a classical rival (RivalResidual): build the rival for ``env`` (a crane env or
         a LadleCraneVectorEnv with the configuration to be evaluated; None: the training env, ``env_id`` with
-        ``env_kwargs``), and forget any kept state.  Returns self (so ``factory = lambda env: policy.bind(env)``
+        ``env_kwargs``), and forget any kept state.  Any policy: ValueError if ``env`` does not observe what it was
+        trained on (:meth:`check_env`).  Returns self (so ``factory = lambda env: policy.bind(env)``
         is a benchmark factory).  Other policies: nothing to do."""
+        if env is not None:
+            self.check_env(env)
         if self.rival_kwargs is None:
             return self
         from .rival_residual import RivalResidualPredictor
