@@ -64,6 +64,13 @@ def test_the_gate_is_a_smooth_factor_of_the_band_measure_and_open_before_the_pla
     np.testing.assert_array_equal(after._gate(est, state), g)  # the same band measure once past the plan
     after.past_plan = lambda s: np.zeros(s.shape[0], dtype=bool)
     assert np.all(after._gate(est, state) == 0.0)
+    # "after_knock": closed until the estimator has seen a knock, then the after-plan gate
+    knock = RivalResidual(venv, gate="after_knock", gate_tolerance=0.02, gate_width=1.0).rival_inputs
+    knocked = np.array([0.0, 1.0, 0.0, 2.0, 1.0])
+    np.testing.assert_array_equal(knock._gate(dict(est, knocks=knocked), state), np.where(knocked > 0, g, 0.0))
+    assert np.all(knock._gate(dict(est, knocks=np.zeros(5)), state) == 0.0)
+    knock.past_plan = lambda s: np.zeros(s.shape[0], dtype=bool)
+    assert np.all(knock._gate(dict(est, knocks=knocked), state) == 0.0)
 
 
 def test_the_gate_zeroes_the_correction_in_the_band_and_not_outside():

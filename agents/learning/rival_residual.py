@@ -38,7 +38,9 @@ a rival without one is always in it), and rises smoothly to 1 outside it:
 
 so that a policy cannot disturb a payload the rival already holds still while it waits for the hoist, the camera
 or the 5 s hold.  ``gate="after_plan"`` closes the gate before the plan's end too (g = 0 there): the rival moves
-the payload alone and the policy only helps the regulation (the end of the move, knocks) outside the band.  The
+the payload alone and the policy only helps the regulation (the end of the move, knocks) outside the band;
+``gate="after_knock"`` also keeps it closed until the rival's estimator has taken a camera sample as a knock
+(``estimates()["knocks"] > 0``): the policy acts only in the recovery after a knock.  The
 residual penalty is charged on the correction actually applied (g clip(u_rl)).  The rope is not part of the
 band: the hoist runs on its own, the trolley command cannot hurry it.  The gate is the last network input, so
 the wrapper and the predictor apply the same factor (the plain ``predict(obs)`` loop too).
@@ -86,7 +88,7 @@ FINE_SCALES = {"distance": 0.25, "speed": 0.1, "offset": 0.02, "offset_rate": 0.
 _HISTORY = FEATURE_SIZES["history"]
 _EXTRA = 1 + _HISTORY  # per-env state after the rival's: [steps since the episode start, last commands ...]
 #: The gates of ``RivalResidual(gate=...)`` (None: no gate).
-GATES = ("band", "after_plan")
+GATES = ("band", "after_plan", "after_knock")
 
 
 class _ConfigHolder:
@@ -240,7 +242,10 @@ class RivalInputs:
                                     length * est["swing_rate"]], axis=1)), axis=1) / self.gate_tolerance
         s = np.clip((r - 1.0) / self.gate_width, 0.0, 1.0)
         g = s * s * (3.0 - 2.0 * s)
-        return np.where(self.past_plan(state), g, 1.0 if self.gate == "band" else 0.0)
+        g = np.where(self.past_plan(state), g, 1.0 if self.gate == "band" else 0.0)
+        if self.gate == "after_knock":
+            g = np.where(est["knocks"] > 0, g, 0.0)
+        return g
 
     def gate_values(self, inputs) -> np.ndarray:
         """The gate's value per env (n,) from network inputs (their last column; ones without a gate)."""
