@@ -463,3 +463,20 @@ def test_a_policy_refuses_an_env_that_observes_another_layout():
     policy.check_env(gym.make("LadleCraneField-v0"))  # its own env: fine
     assert load_policy("ppo").observed == tuple(DEFAULT_OBSERVED)
     ideal.close()
+
+
+def test_the_field_policy_on_the_ideal_nominal_move_is_within_5_percent_of_zv_fast_lqr():
+    """Issue 12's target on the ideal crane (examples/field_policy_on_the_ideal_crane.py): the shipped field
+    policy, on LadleCrane-v0 with the field sensor set, is done within 5 % of zv_fast_lqr's done time with less
+    than 0.01 deg of residual swing."""
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "field_policy_on_the_ideal_crane.py"
+    spec = importlib.util.spec_from_file_location("field_policy_on_the_ideal_crane", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    results = module.nominal_runs()
+    lqr, policy = results["zv_fast_lqr"], results["ppo_field"]
+    assert lqr.done and policy.done
+    assert policy.done_time <= 1.05 * lqr.done_time
+    assert policy.residual_swing_deg < 0.01
