@@ -152,10 +152,16 @@ def main(argv=None) -> int:
         say(f"| {label} | " + " | ".join(f"{fn(e):.0f}" for e in envs) + " | "
             + " | ".join(f"{fn(e) / best['BRNF'][e]:.0%}" for e in envs) + " |")
     say()
+    import gymnasium as gym
+
+    import crane_env  # noqa: F401  (registers the env ids)
+    from crane_env.envs.config import EnvConfig
+
+    substeps = {e: EnvConfig(**gym.spec(e).kwargs).n_substeps for e in envs}
     physics = {e: parts["Newmark substep (`newmark_substep_chunk`)"](e)
                + parts["acceleration re-solve (`initial_acceleration_chunk`)"](e) for e in envs}
     say("The physics (substep and re-solve) alone, at two threads' ideal speed-up: "
-        + "; ".join(f"{e} {2.0 / (physics[e] * 5 * 1e-9) / 1e6:.1f}M env-steps/s" for e in envs)
+        + "; ".join(f"{e} {2.0 / (physics[e] * substeps[e] * 1e-9) / 1e6:.1f}M env-steps/s" for e in envs)
         + " (issue 14's targets: 3M and 2M on two cores).")
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
