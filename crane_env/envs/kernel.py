@@ -763,8 +763,8 @@ def _env_step_one(b, pk, state, cmd, settings, episode, ctrl, weights, obs, out,
     if status != STATUS_OK:
         for i in range(s.shape[0]):
             s[i] = bk[i]
-    _finish_step(p, n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b), wk, sens, row_view(obs, b), status, iters, swing_int,
-                 defl_int, cabin_int)
+    _finish_step(p, n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b), wk, sens, row_view(obs, b),
+                 status, iters, swing_int, defl_int, cabin_int)
 
 
 @cached_njit
@@ -782,8 +782,8 @@ def env_step_rows_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs
                            trace):
     """:func:`env_step_rows_serial` with threads over the batch."""
     for b in prange(state.shape[0]):
-        _env_step_one(np.int64(b), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
-                      trace)
+        _env_step_one(np.int64(b), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup,
+                      sensors, trace)
 
 
 # ---- the chunked step: LANES cranes at once, the batch innermost -------------------------------------------------
@@ -1001,8 +1001,8 @@ def _env_step_chunk(c, pk, state, cmd, settings, episode, ctrl, weights, obs, ou
                 s[S_Y + i] = M[bm + _Y + i * LANES + j]
                 s[S_Y + m + i] = M[bm + _DY + i * LANES + j]
                 s[S_Y + 2 * m + i] = M[bm + _DDY + i * LANES + j]
-        _finish_step(row_view(pk, b), n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b), row_view(work, b), sens, row_view(obs, b), status, iters_max,
-                     swing_int, defl_int, cabin_int)
+        _finish_step(row_view(pk, b), n, s, st, ep, ctrl, weights, row_view(out, b), row_view(flags, b),
+                     row_view(work, b), sens, row_view(obs, b), status, iters_max, swing_int, defl_int, cabin_int)
 
 
 @cached_njit
@@ -1019,8 +1019,8 @@ def env_step_parallel(pk, state, cmd, settings, episode, ctrl, weights, obs, out
                       trace, S3, M3, E3):
     """:func:`env_step_serial` with threads over the chunks."""
     for c in prange(S3.shape[0]):  # prange's index is unsigned: int64 keeps to the serial kernel's compilation
-        _env_step_chunk(np.int64(c), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup, sensors,
-                        trace, S3, M3, E3)
+        _env_step_chunk(np.int64(c), pk, state, cmd, settings, episode, ctrl, weights, obs, out, flags, work, backup,
+                        sensors, trace, S3, M3, E3)
 
 
 @cached_njit
