@@ -365,7 +365,7 @@ def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run
     monkeypatch.setattr(suites, "get_suite", lambda name: suites.Suite("field", full.version, picked))
     out = tmp_path / "out"
 
-    def run(*, quick=False, update_readme=False, policies="ppo", controllers="zero,lqr"):
+    def run(*, quick=False, update_readme=False, policies="ppo_direct", controllers="zero,lqr"):
         args = SimpleNamespace(suite="field", quick=quick, out=str(out), update_readme=update_readme,
                                physics_dt=0.02, controllers=controllers, reference=None, batch=16, no_plots=False)
         learned = learned_entries(policies, importlib.import_module("agents.learning.policy"))
@@ -373,7 +373,7 @@ def test_evaluate_suite_writes_plots_timing_and_names_the_policies_it_cannot_run
 
     assert run() == 0
     text = capsys.readouterr().out
-    assert "| - | ppo | not run: it observes midspan_deflection" in text
+    assert "| - | ppo_direct | not run: it observes midspan_deflection" in text
     assert "| lqr |" in text and "decision mean [ms]" in text
     for name in ("field_results.csv", "field_results.json", "field_report.md", "field_timing.json",
                  "plots/field_done_times.png", "plots/field_histories.png"):

@@ -64,16 +64,22 @@ def test_missing_model_file_raises_file_not_found_naming_it(tmp_path):
 
 
 def test_shipped_lists_what_ships():
-    assert SHIPPED == ("ppo", "ppo_direct", "ppo_field")
+    assert SHIPPED == ("ppo", "ppo_direct", "ppo_field", "sac")
     assert sorted(p.name for p in policies_dir().iterdir() if not p.name.startswith(".")) == \
-        ["ppo.zip", "ppo_direct.zip", "ppo_field.zip"]  # one self-describing file each: no .pkl, no .json
+        ["ppo.zip", "ppo_direct.zip", "ppo_field.zip", "sac.zip"]  # one self-describing file each
+
+
+def test_sac_is_the_shipped_field_sac_also_by_its_alias():
+    sac = load_policy("sac")
+    assert sac.algo == "sac" and sac.path.samefile(policies_dir() / "sac.zip") and sac.env_id == "LadleCraneField-v0"
+    assert resolve_policy_files("sac_field")[0].samefile(policies_dir() / "sac.zip")
 
 
 def test_unshipped_name_raises_file_not_found_naming_the_file():
-    name = "sac"
+    name = "td3"
     if (policies_dir() / f"{name}.zip").exists():
-        pytest.fail("a SAC policy is shipped now: update this test to check a missing shipped name another way")
-    with pytest.raises(FileNotFoundError, match=r"policies[/\\]sac\.zip"):
+        pytest.fail("a TD3 policy is shipped now: update this test to check a missing shipped name another way")
+    with pytest.raises(FileNotFoundError, match=r"policies[/\\]td3\.zip"):
         load_policy(name)
 
 
@@ -428,11 +434,13 @@ def test_fine_features_wrapper_transforms_observations_and_terminal_observations
     assert dones[0] and infos[0]["terminal_observation"].shape == (13,)
 
 
-def test_the_field_candidate_acts_in_a_plain_predict_loop():
-    """agents/policies/ppo_field.zip (issue 12's candidate: a gated residual on zv_fast_lqg, docs/training.md)
-    loads by name, binds to LadleCraneField-v0 and acts in a plain predict(obs) loop with commands in range."""
+@pytest.mark.parametrize("name", ["ppo_field", "sac"])
+def test_the_field_policies_act_in_a_plain_predict_loop(name):
+    """agents/policies/ppo_field.zip and sac.zip (issue 12: gated residuals on zv_fast_lqg,
+    docs/training.md) load by name, bind to LadleCraneField-v0 and act in a plain predict(obs) loop with commands
+    in range."""
     env = gym.make("LadleCraneField-v0")
-    policy = load_policy("ppo_field")
+    policy = load_policy(name)
     policy.bind(env)
     obs, _ = env.reset(seed=123)
     actions = []
@@ -480,3 +488,51 @@ def test_the_field_policy_on_the_ideal_nominal_move_is_within_5_percent_of_zv_fa
     assert lqr.done and policy.done
     assert policy.done_time <= 1.05 * lqr.done_time
     assert policy.residual_swing_deg < 0.01
+
+
+def test_ppo_bound_to_the_field_env_is_the_field_ppo_and_unbound_the_ideal_one():
+    """load_policy("ppo") is the ideal crane's PPO (unbound, or bound to LadleCrane-v0) and, bound to an env that
+    observes the field crane's quantities, the shipped field PPO: the same actions as load_policy("ppo_field")."""
+    from crane_env.envs.spec import DEFAULT_OBSERVED, FIELD_OBSERVED
+
+    policy = load_policy("ppo")
+    assert policy.path.samefile(SHIPPED_PPO) and policy.observed == tuple(DEFAULT_OBSERVED)
+    assert policy.variants == ("ppo", "ppo_field") and load_policy("ppo_field").variants == ()
+    field = gym.make("LadleCraneField-v0")
+    policy.bind(field)
+    assert policy.path.samefile(policies_dir() / "ppo_field.zip") and policy.observed == tuple(FIELD_OBSERVED)
+    twin = load_policy("ppo_field").bind(field)
+    obs, _ = field.reset(seed=11)
+    for _ in range(20):
+        a, _ = policy.predict(obs)
+        np.testing.assert_array_equal(a, twin.predict(obs)[0])
+        obs, *_ = field.step(a)
+    ideal = gym.make("LadleCrane-v0")
+    policy.bind(ideal)  # back to the ideal crane's PPO
+    assert policy.path.samefile(SHIPPED_PPO) and policy.residual is not None and policy.rival is None
+    reference = load_policy("ppo")
+    obs, _ = ideal.reset(seed=2)
+    for _ in range(5):
+        a, _ = policy.predict(obs)
+        np.testing.assert_array_equal(a, reference.predict(obs)[0])
+        obs, *_ = ideal.step(a)
+    field.close()
+    ideal.close()
+
+
+def test_the_field_suite_runs_ppo_as_the_field_ppo_once():
+    """On the field suite, "ppo" runs as its field member under its own name, and "ppo_field" (the same model) is
+    left out with a note; on the ideal suite "ppo" is the ideal PPO and the field policies are left out."""
+    from agents.evaluation import suite_report as sr
+    from agents.evaluation import suites
+    from agents.evaluation.entries import learned_entries
+    from agents.learning import policy as learning
+
+    entries = learned_entries("ppo,ppo_field,sac", learning)
+    skipped: list = []
+    names = [n for n, _, _ in sr.controller_factories("none", entries, suites.get_suite("field"), skipped)]
+    assert names == ["ppo", "sac"] and skipped == [("ppo_field", "the same model as 'ppo' on this suite")]
+    skipped = []
+    names = [n for n, _, _ in sr.controller_factories("none", learned_entries("ppo,ppo_field,sac", learning),
+                                                      suites.get_suite("ideal"), skipped)]
+    assert names == ["ppo"] and [n for n, _ in skipped] == ["ppo_field", "sac"]

@@ -73,6 +73,63 @@ def test_the_gate_is_a_smooth_factor_of_the_band_measure_and_open_before_the_pla
     assert np.all(knock._gate(dict(est, knocks=knocked), state) == 0.0)
 
 
+def test_the_after_settle_gate_opens_only_after_the_estimate_has_held_in_the_band():
+    venv = make_batched_vec_env(1, seed=0, env_id="LadleCraneField-v0", env_kwargs=CALM)
+    ri = RivalResidual(venv, gate="after_settle", gate_tolerance=0.02, gate_width=1.0, settle_time=0.3).rival_inputs
+    assert ri.settle_steps == 3
+    zero = np.zeros(2)
+    inside = {"distance": zero, "v": zero, "swing_angle": zero, "swing_rate": zero, "pendulum_length": np.full(2, 6.0)}
+    out = dict(inside, distance=np.full(2, 0.5))
+    state = ri.new_state(2)  # the default rival without a plan: past it
+    for _ in range(2):  # two steps in the band: not yet settled
+        ri._count_settled(inside, state)
+    assert not ri.settled(state).any() and np.all(ri._gate(out, state) == 0.0)
+    ri._count_settled(out, state)  # leaving the band before settle_time starts the count again
+    ri._count_settled(inside, state)
+    ri._count_settled(inside, state)
+    assert not ri.settled(state).any()
+    ri._count_settled(inside, state)
+    assert ri.settled(state).all()
+    np.testing.assert_array_equal(ri._gate(inside, state), 0.0)  # in the band: closed
+    ri._count_settled(out, state)  # settled stays settled: a disturbance opens the gate
+    assert ri.settled(state).all() and np.all(ri._gate(out, state) == 1.0)
+    ri.past_plan = lambda s: np.zeros(s.shape[0], dtype=bool)  # before the plan's end nothing counts
+    fresh = ri.new_state(2)
+    for _ in range(5):
+        ri._count_settled(inside, fresh)
+    assert not ri.settled(fresh).any() and np.all(ri._gate(out, fresh) == 0.0)
+    with pytest.raises(ValueError, match="settle_time"):
+        RivalResidual(venv, gate="after_settle", settle_time=-1.0)
+
+
+def test_the_after_settle_gate_opens_after_a_knock_the_knock_test_misses():
+    """A 1500 N s knock on a parked 10 t payload: the estimator's knock test does not fire (the after_knock gate
+    stays shut), the after_settle gate opens within a second of it and closes again once the rival has the payload
+    back in the band."""
+    import gymnasium as gym
+
+    from agents.learning.rival_residual import RivalInputs
+
+    env = gym.make("LadleCraneField-v0", terminate_on_delivery=False, episode_time_limit=20.0).unwrapped
+    gates = {g: RivalInputs(env, features=("rival",), gate=g) for g in ("after_settle", "after_knock")}
+    obs, _ = env.reset(seed=1, options={"start": 12.0, "target": 12.0, "knocks": [[5.0, 1500.0]], "payload_mass": 1e4,
+                                        "initial_swing_angle": 0.0, "initial_swing_rate": 0.0})
+    states = {g: np.zeros((1, ri.state_size)) for g, ri in gates.items()}
+    opened = {g: [] for g in gates}
+    for k in range(200):
+        for g, ri in gates.items():
+            u, inputs, states[g] = ri.inputs(obs[None], states[g], np.array([k == 0]))
+            opened[g].append(float(inputs[0, -1]))
+            a = np.array([u[0]], dtype=np.float32)  # no correction: the rival's command (the same for both)
+            states[g] = ri.commit(states[g], a[None])
+        obs, *_ = env.step(a)
+    t = 0.1 * np.arange(200)
+    settle = np.array(opened["after_settle"])
+    assert max(opened["after_knock"]) == 0.0
+    assert np.all(settle[t < 5.0] == 0.0) and settle[(t >= 5.0) & (t < 6.5)].max() == 1.0
+    assert np.all(settle[t >= 17.0] < 0.5)
+
+
 def test_the_gate_zeroes_the_correction_in_the_band_and_not_outside():
     venv = RivalResidual(make_batched_vec_env(N, seed=3, env_id="LadleCraneField-v0", env_kwargs=CALM),
                          residual_scale=SCALE, residual_penalty=PENALTY, gate="band")
@@ -145,6 +202,18 @@ def test_episode_mix_pushes_episodes_to_the_ends_of_the_env_ranges_and_checks_it
     knock._episode_options(np.array([0]), [7], options)
     (t, j), = options[0]["knocks"]
     assert 40.0 <= t <= 50.0 and 900.0 <= abs(j) <= 1000.0
+    rest = VecEpisodeMix(make_batched_vec_env(3, seed=5, env_id="LadleCraneField-v0", adapter_resets=True),
+                         p={"knock_rest": 1.0}, knock_time=(2.0, 6.0))
+    obs = rest.reset()
+    np.testing.assert_allclose(obs[:, 0] * 10.0, 0.0, atol=0.02)  # target error: no move (sensor noise 2 mm)
+    c = rest.config
+    x = [rest._rest_position(np.random.default_rng(i)) for i in range(50)]
+    assert max(c.start_range[0], c.target_range[0]) <= min(x) and max(x) <= min(c.start_range[1], c.target_range[1])
+    options = [{}]
+    rest._episode_options(np.array([0]), [3], options)
+    (t, j), = options[0]["knocks"]
+    assert options[0]["start"] == options[0]["target"] and 2.0 <= t <= 6.0
+    assert rest.knock_impulse[0] <= abs(j) <= rest.knock_impulse[1] and rest.counts["knock_rest"] == 4
     drive = VecEpisodeMix(make_batched_vec_env(1, env_id="LadleCraneField-v0", adapter_resets=True),
                           p={"drive": 1.0})
     options = [{"drive_delay": 0.05}]  # an option already set is kept

@@ -10,6 +10,7 @@ run's wall time is printed only.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -26,7 +27,7 @@ import numpy as np
 from agents.control.controllers import BASELINE_NAMES, baseline_controllers
 
 from . import benchmark as bm
-from .entries import split_names
+from .entries import eval_env_kwargs, split_names
 from .suites import Suite
 
 __all__ = ["FIELD_RIVALS", "controller_factories", "markdown", "provenance", "run_suite", "timing_markdown",
@@ -84,7 +85,10 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
     """(name, factory, notes) for a ``--controllers`` spec (``all``: every baseline and every rival of
     :data:`FIELD_RIVALS`; ``none``; names; or plug-ins ``package.module:factory``) and loaded learned policies (entries of :mod:`agents.evaluation.entries`).  A
     learned policy whose observation is not the suite's (it names its ``observed`` quantities in its env
-    arguments, default LadleCrane-v0's) is left out with a note (appended to ``skipped`` as (name, reason))."""
+    arguments, default LadleCrane-v0's) is left out with a note (appended to ``skipped`` as (name, reason)),
+    unless it is a shipped family with a member that observes the suite's quantities (``LearnedPolicy.variant_for``:
+    "ppo" runs as the field PPO on the field suite, under its own name); a second name for a model already in the
+    list is left out the same way."""
     names = split_names(controllers)
     if names == ["all"]:
         names = list(BASELINE_NAMES) + list(FIELD_RIVALS)
@@ -100,8 +104,23 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
             baseline_controllers([name])  # ValueError for an unknown name, before anything runs
             out.append((name, _baseline_factory(name), []))
     observed = suite.scenarios[0].env_arguments().get("observed")
+    models = {}  # model file -> the name it runs under on this suite
     for entry in policies:
         trained = _trained_observed(entry)
+        variant_for = getattr(entry.predictor, "variant_for", None)
+        variant = variant_for(observed) if variant_for is not None and _names(trained) != _names(observed) else None
+        if variant is not None:  # a shipped family ("ppo"): the member that observes the suite's quantities
+            kw, control_dt, notes = eval_env_kwargs(variant)
+            entry = dataclasses.replace(entry, env_kwargs=kw, control_dt=control_dt,
+                                        notes=[*notes, f"{entry.name} bound to this suite's env: {variant.path.name}"])
+            trained = _trained_observed(dataclasses.replace(entry, predictor=variant))
+        path = getattr(variant or entry.predictor, "path", None)
+        if path is not None and Path(path).resolve() in models:
+            reason = f"the same model as {models[Path(path).resolve()]!r} on this suite"
+            print(f"note: policy {entry.name!r} skipped on suite {suite.name!r}: {reason}")
+            if skipped is not None:
+                skipped.append((entry.name, reason))
+            continue
         if _names(trained) != _names(observed):
             missing = [q for q in _names(trained) if q not in _names(observed)]
             reason = (f"it observes {', '.join(missing)}, which the suite's env does not sense" if missing else
@@ -110,6 +129,8 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
             if skipped is not None:
                 skipped.append((entry.name, reason))
             continue
+        if path is not None:
+            models[Path(path).resolve()] = entry.name
         out.append((entry.name, _policy_factory(entry.predictor), list(entry.notes)))
     return out
 

@@ -59,7 +59,7 @@ from .features import fine_features
 from .policy_file import ObservationNormalizer, read_entry
 from .residual_policy import ResidualPredictor
 
-__all__ = ["DYNAMICS_KEYS", "SHIPPED", "LearnedPolicy", "load_policy", "policies_dir", "resolve_policy_files"]
+__all__ = ["ALIASES", "DYNAMICS_KEYS", "SHIPPED", "VARIANTS", "LearnedPolicy", "load_policy", "policies_dir", "resolve_policy_files"]
 
 #: Env arguments that change what an action or an observation means or the physics; evaluation must use the
 #: same values as training.  Everything else in ``env_kwargs`` (reward weights, randomisation, tolerances,
@@ -76,9 +76,19 @@ def policies_dir() -> Path:
 
 
 #: Names of the policies shipped in ``agents/policies/`` (one ``NAME.zip`` each), which ``load_policy`` takes
-#: by name: "ppo" (the shipped PPO, a residual on the zv_fast feed-forward) and "ppo_direct" (PPO commanding
-#: the acceleration directly).
+#: by name.  For the ideal crane (LadleCrane-v0's observation): "ppo" (a residual on the zv_fast feed-forward) and
+#: "ppo_direct" (PPO commanding the acceleration directly); for the field crane (LadleCraneField-v0's): "ppo_field"
+#: and "sac" (residuals on the zv_fast_lqg rival; docs/training.md).  "ppo" bound to a field env is "ppo_field"
+#: (:data:`VARIANTS`).
 SHIPPED = tuple(sorted(p.stem for p in policies_dir().glob("*.zip")))
+#: Other names ``load_policy`` takes for a shipped policy: "sac_field" is "sac" (the one shipped SAC, a field policy).
+ALIASES = {"sac_field": "sac"}
+#: Shipped policies of one algorithm for other observation layouts, which a policy loaded by the name on the left
+#: becomes when it is bound to an env that observes their layout (:meth:`LearnedPolicy.bind`): "ppo" is the ideal
+#: crane's PPO (LadleCrane-v0's observation; unbound, or bound to such an env) and, bound to an env observing the
+#: field crane's quantities, the field PPO "ppo_field".  (The two observe different quantities in the same 9
+#: slots, so "ppo" could not simply be renamed without feeding one's observations to the other unbound.)
+VARIANTS = {"ppo": ("ppo_field",)}
 
 
 def _algo_from_zip(zip_path: Path) -> str:
@@ -167,7 +177,7 @@ def resolve_policy_files(name_or_path: str | Path) -> tuple[Path, Path | None]:
     or a model file.  Raises FileNotFoundError naming the file that is missing.  (A model zip with the
     ``ladlecrane.json`` entry carries its statistics: :func:`load_policy` then ignores any ``.pkl``.)"""
     if _is_shipped_name(name_or_path):
-        name = name_or_path.lower()
+        name = ALIASES.get(name_or_path.lower(), name_or_path.lower())
         zip_path = policies_dir() / f"{name}.zip"
         if not zip_path.is_file():
             raise FileNotFoundError(
@@ -258,6 +268,10 @@ class LearnedPolicy:
         self.rival_kwargs = _wrapper_kwargs(self.metadata, "vec_env_wrapper", "RivalResidual")
         #: The composition with the rival (:class:`agents.learning.rival_residual.RivalResidualPredictor`).
         self.rival = None
+        #: The shipped name it was loaded by (None: a run folder or a file) and its :data:`VARIANTS`.
+        self.shipped_name: str | None = None
+        self.variants: tuple[str, ...] = ()
+        self._variant_cache: dict[str, LearnedPolicy] = {}  # the family's policies as loaded
         if self.rival_kwargs is not None:
             self.bind(None)
         self.residual = None
@@ -301,6 +315,30 @@ class LearnedPolicy:
                              f"env observes {list(config.observed)}"
                              + (f" (it has no {', '.join(missing)})" if missing else ""))
 
+    def variant_for(self, observed) -> LearnedPolicy | None:
+        """The policy of this one's shipped family (:data:`VARIANTS`: itself included) that observes ``observed``
+        (quantity names, or None for LadleCrane-v0's), loaded once and kept; None if none does."""
+        layout = observed_names(observed)
+        if layout == self.observed:
+            return self
+        for name in self.variants:  # the name it was loaded by first: its snapshot as loaded
+            if name not in self._variant_cache:
+                self._variant_cache[name] = load_policy(name)
+            other = self._variant_cache[name]
+            if other.observed == layout:
+                return other
+        return None
+
+    def _become_variant_for(self, env) -> None:
+        config = getattr(getattr(env, "unwrapped", env), "config", None)
+        if config is None or not self.variants:
+            return
+        other = self.variant_for(config.observed)
+        if other is None or other is self:
+            return
+        keep = ("shipped_name", "variants", "_variant_cache")
+        self.__dict__.update({k: v for k, v in other.__dict__.items() if k not in keep})
+
     def _network(self, inputs, deterministic: bool = True):
         """The model's action for network inputs (the frozen statistics applied first)."""
         return self.model.predict(self.normalize_obs(inputs), deterministic=deterministic)[0]
@@ -310,8 +348,13 @@ class LearnedPolicy:
         a LadleCraneVectorEnv with the configuration to be evaluated; None: the training env, ``env_id`` with
         ``env_kwargs``), and forget any kept state.  Any policy: ValueError if ``env`` does not observe what it was
         trained on (:meth:`check_env`).  Returns self (so ``factory = lambda env: policy.bind(env)``
-        is a benchmark factory).  Other policies: nothing to do."""
+        is a benchmark factory).  Other policies: nothing to do.
+
+        A policy loaded by a shipped name with :data:`VARIANTS` ("ppo") first becomes the variant that observes
+        what ``env`` observes, if its own layout is not that (the field PPO for LadleCraneField-v0; back to the
+        ideal one for LadleCrane-v0)."""
         if env is not None:
+            self._become_variant_for(env)
             self.check_env(env)
         if self.rival_kwargs is None:
             return self
@@ -370,6 +413,13 @@ class LearnedPolicy:
             self.residual.feedforward.reset()
 
 
+def _snapshot(policy: LearnedPolicy) -> LearnedPolicy:
+    """A LearnedPolicy object with ``policy``'s present attributes (what it was before becoming a variant)."""
+    twin = LearnedPolicy.__new__(LearnedPolicy)
+    twin.__dict__.update(policy.__dict__)
+    return twin
+
+
 def _beam_length(params) -> float | None:
     """The beam length of the env's ``params`` setting (a CraneParams or a dict of its fields), if it sets one."""
     value = params.get("beam_length") if isinstance(params, dict) else getattr(params, "beam_length", None)
@@ -415,7 +465,8 @@ def load_policy(name_or_path: str | Path, *, algo: str | None = None, device: st
     """Load a learned policy as a predictor on raw observations (module docstring: ``predict``'s two ways).
 
     Args:
-        name_or_path: a shipped name (:data:`SHIPPED`: "ppo", "ppo_direct", the files ``agents/policies/NAME.zip``),
+        name_or_path: a shipped name (:data:`SHIPPED`: "ppo", "ppo_direct", "ppo_field", "sac", the files
+            ``agents/policies/NAME.zip``; or one of :data:`ALIASES`, "sac_field"),
             a train.py run folder (its ``model.zip``), an rl-zoo3 run folder, or a model ``.zip``.
         algo: the algorithm, if neither the metadata nor the model file tells it.
         device: torch device for the network ("cpu" is the right choice for these small MLPs).
@@ -461,4 +512,10 @@ def load_policy(name_or_path: str | Path, *, algo: str | None = None, device: st
         # (FineFeatures' models: both 13 entries)
         raise ValueError(f"{pkl or zip_path}: normalisation statistics of shape {normalizer.shape} do not match "
                          f"the model's observations {shape} ({zip_path})")
-    return LearnedPolicy(model, algo, zip_path, normalizer, pkl, metadata)
+    policy = LearnedPolicy(model, algo, zip_path, normalizer, pkl, metadata)
+    name = str(name_or_path).lower() if _is_shipped_name(name_or_path) else None
+    if name in VARIANTS:
+        policy.shipped_name = name
+        policy.variants = (name, *VARIANTS[name])
+        policy._variant_cache[name] = _snapshot(policy)
+    return policy

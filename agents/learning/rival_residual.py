@@ -40,7 +40,10 @@ so that a policy cannot disturb a payload the rival already holds still while it
 or the 5 s hold.  ``gate="after_plan"`` closes the gate before the plan's end too (g = 0 there): the rival moves
 the payload alone and the policy only helps the regulation (the end of the move, knocks) outside the band;
 ``gate="after_knock"`` also keeps it closed until the rival's estimator has taken a camera sample as a knock
-(``estimates()["knocks"] > 0``): the policy acts only in the recovery after a knock.  The
+(``estimates()["knocks"] > 0``): the policy acts only in the recovery after a knock; ``gate="after_settle"``
+keeps it closed until the rival's estimate has been in the band (r <= 1) for ``settle_time`` seconds in a row after
+the plan's end: the policy acts only once the payload, held still, has been disturbed again (a knock, whether or
+not the estimator's knock test fires: a small knock on a heavy payload does not).  The
 residual penalty is charged on the correction actually applied (g clip(u_rl)).  The rope is not part of the
 band: the hoist runs on its own, the trolley command cannot hurry it.  The gate is the last network input, so
 the wrapper and the predictor apply the same factor (the plain ``predict(obs)`` loop too).
@@ -86,9 +89,11 @@ ESTIMATE_SCALES = {"distance": 10.0, "swing_angle": 0.1, "swing_rate": 0.1, "pen
 #: Scales of the ``fine`` group [m, fraction of v_max, m, m/s].
 FINE_SCALES = {"distance": 0.25, "speed": 0.1, "offset": 0.02, "offset_rate": 0.02}
 _HISTORY = FEATURE_SIZES["history"]
-_EXTRA = 1 + _HISTORY  # per-env state after the rival's: [steps since the episode start, last commands ...]
+#: Per-env state after the rival's: [steps since the episode start, last commands ..., steps in the band since
+#: the plan's end (``after_settle``; kept at its threshold once reached)].
+_EXTRA = 2 + _HISTORY
 #: The gates of ``RivalResidual(gate=...)`` (None: no gate).
-GATES = ("band", "after_plan", "after_knock")
+GATES = ("band", "after_plan", "after_knock", "after_settle")
 
 
 class _ConfigHolder:
@@ -148,11 +153,13 @@ class RivalInputs:
         features: the feature groups (:data:`FEATURES`; any subset, kept in that order).
         gate, gate_tolerance, gate_width: the done-band gate (module docstring; None: off).  With a gate the
             inputs end with its value g, and :meth:`correction` is the correction it lets through.
+        settle_time: ``gate="after_settle"``: how long [s] the estimate must stay in the band after the plan's
+            end before the gate can open.
     """
 
     def __init__(self, env, controller: str | Callable = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
                  features=FEATURES, gate: str | None = None, gate_tolerance: float = 0.02,
-                 gate_width: float = 1.0):
+                 gate_width: float = 1.0, settle_time: float = 1.0):
         unknown = [f for f in features if f not in FEATURES]
         if unknown:
             raise ValueError(f"RivalResidual.features: unknown {unknown}; allowed: {list(FEATURES)}")
@@ -167,6 +174,7 @@ class RivalInputs:
         self.gate_tolerance = number("RivalResidual", "gate_tolerance", gate_tolerance, low=0.0, low_open=True,
                                      unit="(m, m/s)")
         self.gate_width = number("RivalResidual", "gate_width", gate_width, low=0.0, low_open=True)
+        self.settle_time = number("RivalResidual", "settle_time", settle_time, low=0.0, unit="s")
         if self.gate is not None and self.estimator is None:
             raise ValueError(f"RivalResidual.gate needs a rival with a FieldEstimator (.estimator); {self.rival!r} "
                              "has none")
@@ -187,6 +195,8 @@ class RivalInputs:
         self.max_speed = float(self.rival.max_speed)
         self.control_dt = float(self.rival.control_dt)
         self.time_scale = float(self.config.episode_time_limit)
+        self.settle_steps = max(1, int(round(self.settle_time / self.control_dt)))
+        self._settle_column = self.rival_size + 1 + _HISTORY
 
     def new_state(self, n: int) -> np.ndarray:
         return np.zeros((n, self.state_size))
@@ -216,6 +226,8 @@ class RivalInputs:
             columns.append(state[:, self.rival_size + 1:self.rival_size + 1 + _HISTORY])
         if "time" in self.features:
             columns.append((state[:, self.rival_size] * self.control_dt / self.time_scale)[:, None])
+        if self.gate == "after_settle":
+            self._count_settled(est, state)
         if self.gate is not None:
             columns.append(self._gate(est, state)[:, None])
         return u_rival, np.concatenate(columns, axis=1).astype(np.float32), state
@@ -235,16 +247,34 @@ class RivalInputs:
             return np.ones(state.shape[0], dtype=bool)
         return rival_past_plan(state[:, :self.rival_size])
 
+    def _band_measure(self, est) -> np.ndarray:
+        """r (n,): the estimate's distance from the done band in units of ``gate_tolerance`` (module docstring)."""
+        length = est["pendulum_length"]
+        return np.max(np.abs(np.stack([est["distance"], est["v"], length * est["swing_angle"],
+                                       length * est["swing_rate"]], axis=1)), axis=1) / self.gate_tolerance
+
+    def _count_settled(self, est, state) -> None:
+        """``after_settle``: count the steps in a row the estimate is in the band past the plan (in ``state``),
+        up to ``settle_steps``, which then stays."""
+        c = state[:, self._settle_column]
+        inside = self.past_plan(state) & (self._band_measure(est) <= 1.0)
+        state[:, self._settle_column] = np.where(c >= self.settle_steps, c, np.where(inside, c + 1.0, 0.0))
+
+    def settled(self, state) -> np.ndarray:
+        """Per env (bool (n,)): ``after_settle``'s condition, the estimate held in the band for ``settle_time``
+        after the plan's end (at some time of the episode so far)."""
+        return np.asarray(state)[:, self._settle_column] >= self.settle_steps
+
     def _gate(self, est, state) -> np.ndarray:
         """The gate g (n,) in [0, 1] (module docstring)."""
-        length = est["pendulum_length"]
-        r = np.max(np.abs(np.stack([est["distance"], est["v"], length * est["swing_angle"],
-                                    length * est["swing_rate"]], axis=1)), axis=1) / self.gate_tolerance
+        r = self._band_measure(est)
         s = np.clip((r - 1.0) / self.gate_width, 0.0, 1.0)
         g = s * s * (3.0 - 2.0 * s)
         g = np.where(self.past_plan(state), g, 1.0 if self.gate == "band" else 0.0)
         if self.gate == "after_knock":
             g = np.where(est["knocks"] > 0, g, 0.0)
+        elif self.gate == "after_settle":
+            g = np.where(self.settled(state), g, 0.0)
         return g
 
     def gate_values(self, inputs) -> np.ndarray:
@@ -310,7 +340,7 @@ class RivalResidual(ResidualVecEnvWrapper):
         residual_penalty: a training-time price ``-residual_penalty * clip(u_rl)^2 * dt`` per control step
             (``info["reward_residual"]``; default 0), added to the Monitor-style episode return too (with a gate:
             on the correction applied, g clip(u_rl)).
-        gate, gate_tolerance, gate_width: the done-band gate (module docstring; default None: off).
+        gate, gate_tolerance, gate_width, settle_time: the done-band gate (module docstring; default None: off).
 
     Observation: ``Box(-inf, inf, (n_inputs,))``; action ``Box(-1, 1, (1,))``, the correction u_rl.  Each info
     carries ``rival_action`` and ``residual_action``; ``info["terminal_observation"]`` the inputs of the
@@ -322,12 +352,13 @@ class RivalResidual(ResidualVecEnvWrapper):
 
     def __init__(self, venv, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
                  features=FEATURES, residual_scale: float = 0.5, residual_penalty: float = 0.0,
-                 gate: str | None = None, gate_tolerance: float = 0.02, gate_width: float = 1.0):
+                 gate: str | None = None, gate_tolerance: float = 0.02, gate_width: float = 1.0,
+                 settle_time: float = 1.0):
         if venv.action_space.shape != (1,):
             raise ValueError(f"RivalResidual corrects the trolley command only (action shape (1,)), got "
                              f"{venv.action_space.shape}")
         self.rival_inputs = RivalInputs(crane_env_of(venv), controller, controller_kwargs, features, gate=gate,
-                                        gate_tolerance=gate_tolerance, gate_width=gate_width)
+                                        gate_tolerance=gate_tolerance, gate_width=gate_width, settle_time=settle_time)
         super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, shape=(self.rival_inputs.n_inputs,),
                                                             dtype=np.float32),
                          action_space=spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32))
@@ -362,16 +393,16 @@ class RivalResidualPredictor:
         network: ``network(inputs (n, n_inputs) float32, deterministic) -> u_rl (n,) or (n, 1)`` (the trained
             model behind its frozen observation normalisation).
         env: the crane env the rival is built for.
-        controller, controller_kwargs, features, residual_scale, gate, gate_tolerance, gate_width: as the
-            RivalResidual it was trained under.
+        controller, controller_kwargs, features, residual_scale, gate, gate_tolerance, gate_width, settle_time:
+            as the RivalResidual it was trained under.
     """
 
     def __init__(self, network: Callable, env, controller: str = DEFAULT_RIVAL, controller_kwargs: dict | None = None,
                  features=FEATURES, residual_scale: float = 0.5, gate: str | None = None,
-                 gate_tolerance: float = 0.02, gate_width: float = 1.0):
+                 gate_tolerance: float = 0.02, gate_width: float = 1.0, settle_time: float = 1.0):
         self.network = network
         self.rival_inputs = RivalInputs(env, controller, controller_kwargs, features, gate=gate,
-                                        gate_tolerance=gate_tolerance, gate_width=gate_width)
+                                        gate_tolerance=gate_tolerance, gate_width=gate_width, settle_time=settle_time)
         self.residual_scale = _check_scale(residual_scale)
         rival = self.rival_inputs.rival
         self._episode_starts = EpisodeStarts(rival.max_speed, rival.control_dt, rival.beam_length,
@@ -383,7 +414,7 @@ class RivalResidualPredictor:
         """The predictor of a network trained under ``RivalResidual(**wrapper_kwargs)`` (its recorded arguments;
         the training-time ``residual_penalty`` is left out)."""
         keep = ("controller", "controller_kwargs", "features", "residual_scale", "gate", "gate_tolerance",
-                "gate_width")
+                "gate_width", "settle_time")
         return cls(network, env, **{k: wrapper_kwargs[k] for k in keep if k in wrapper_kwargs})
 
     def reset(self) -> None:

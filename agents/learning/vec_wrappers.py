@@ -82,7 +82,7 @@ class VecTargetMix(VecEnvWrapper):
 
 
 #: The difficulties :class:`VecEpisodeMix` can push an episode toward.
-EPISODE_FAMILIES = ("hoist", "knock_parked", "drive", "length_offset")
+EPISODE_FAMILIES = ("hoist", "knock_parked", "drive", "length_offset", "knock_rest")
 
 
 class VecEpisodeMix(VecEnvWrapper):
@@ -96,7 +96,11 @@ class VecEpisodeMix(VecEnvWrapper):
       move, by default), of an impulse uniform in ``knock_impulse`` [N s] (default: the upper half of the env's
       ``knock_impulse_range``) with a random sign;
     * ``drive``: the drive's dead time and lag at the top of ``drive_delay_range`` / ``drive_time_constant_range``;
-    * ``length_offset``: the pendulum length offset at the top of ``pendulum_length_offset_range``.
+    * ``length_offset``: the pendulum length offset at the top of ``pendulum_length_offset_range``;
+    * ``knock_rest``: no move (the trolley starts at the target, uniform over the positions both
+      ``start_range`` and ``target_range`` allow) and one knock as in ``knock_parked``: the recovery after a
+      knock without the move before it, so that short training episodes (``episode_time_limit`` a little above
+      ``knock_time``'s end) spend their steps where a knock recovery is learnt.
 
     Each env has its own random stream (``[seed + i, 0xE915]`` at a seeded reset), so the same seeds give the same
     episodes.  Needs the batched crane VecEnv with adapter resets (train.py builds it so:
@@ -151,7 +155,11 @@ class VecEpisodeMix(VecEnvWrapper):
                 up = rng.random() < 0.5
                 opts.setdefault("rope_length", float(c.rope_length_range[1 if up else 0]))
                 opts.setdefault("target_rope_length", float(c.target_rope_length_range[0 if up else 1]))
-            elif family == "knock_parked":
+            elif family in ("knock_parked", "knock_rest"):
+                if family == "knock_rest":
+                    x = self._rest_position(rng)
+                    opts.setdefault("start", x)
+                    opts.setdefault("target", x)
                 t = float(rng.uniform(*self.knock_time))
                 j = float(rng.uniform(*self.knock_impulse)) * (1.0 if rng.random() < 0.5 else -1.0)
                 opts.setdefault("knocks", [[t, j]])
@@ -160,6 +168,15 @@ class VecEpisodeMix(VecEnvWrapper):
                 opts.setdefault("drive_time_constant", float(c.drive_time_constant_range[1]))
             else:
                 opts.setdefault("pendulum_length_offset", float(c.pendulum_length_offset_range[1]))
+
+    def _rest_position(self, rng) -> float:
+        """A trolley position both the env's start and target draws allow (its nominal target if none)."""
+        c = self.config
+        ranges = [r for r in (c.start_range, c.target_range) if r is not None]
+        if not ranges:
+            return float(c.target)
+        lo, hi = max(r[0] for r in ranges), min(r[1] for r in ranges)
+        return float(rng.uniform(lo, hi)) if lo <= hi else float(c.target)
 
     def reset(self):
         return self.venv.reset()
