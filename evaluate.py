@@ -88,7 +88,7 @@ def _settings(args) -> str | None:
 
 def _entries(args):
     """(entries, reference, None) or (None, None, error message)."""
-    from agents.evaluation.entries import PolicyLoadError, baseline_entries, learned_entries
+    from agents.evaluation.entries import PolicyLoadError, baseline_entries, learned_entries, runnable_on
     from agents.evaluation.runner import hold_steps
 
     try:
@@ -109,6 +109,9 @@ def _entries(args):
             learned = learned_entries(args.policies, learning) if learning else []
         except PolicyLoadError as exc:
             return None, None, str(exc)
+        learned, skipped = runnable_on(learned)  # LadleCrane-v0's observation: the field policies cannot run
+        for name, reason in skipped:
+            print(f"note: policy {name!r} skipped: {reason}")
         if learned and "torch" in sys.modules:  # small MLPs: one thread is fastest and leaves the other core alone
             sys.modules["torch"].set_num_threads(1)
     entries = learned + baselines

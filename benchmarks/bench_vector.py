@@ -145,6 +145,35 @@ def bench_kernel_only(b, seconds, repeats, kern, clock=time.perf_counter, env_kw
     return n * b / best, best / n
 
 
+def trig_section(rep, seconds, repeats, b=1024):
+    """The envs' default ``fast_trig=True`` (the equations' sine and cosine from the inline ``trig.sin_cos``)
+    against ``fast_trig=False`` (libm's), side by side: the serial chunked kernel alone in CPU time (which other
+    processes on the machine do not inflate) and ``make_vec`` in wall time, the two settings in turn, twice,
+    best of each."""
+    rep(f"## The inline sine and cosine (`fast_trig`, the default) against the C library's, B = {b}")
+    rep()
+    rows = []
+    for env_id, kwargs in (("LadleCrane-v0", {}), ("LadleCraneField-v0", dict(spec.FIELD_KWARGS))):
+        cpu = {True: 0.0, False: 0.0}
+        wall = {True: 0.0, False: 0.0}
+        for _ in range(2):
+            for fast in (False, True):
+                rate, _ = bench_kernel_only(b, seconds, repeats, kernel.env_step_serial, clock=time.process_time,
+                                            env_kwargs={**kwargs, "fast_trig": fast})
+                cpu[fast] = max(cpu[fast], rate)
+                wall[fast] = max(wall[fast], bench_crane(b, seconds, repeats, env_id, fast_trig=fast)[0])
+        rows.append((env_id, fmt(cpu[False]), fmt(cpu[True]), f"{cpu[True] / cpu[False]:.2f}", fmt(wall[False]),
+                     fmt(wall[True]), f"{wall[True] / wall[False]:.2f}"))
+    rep.table(("env", "serial kernel, CPU time: False steps/s", "True", "ratio", "make_vec, wall: False", "True",
+               "ratio"), rows)
+    rep("The serial chunked kernel alone (`kernel.env_step_serial`, steps per CPU-second) and "
+        "`gymnasium.make_vec(env_id, num_envs=B, vectorization_mode=\"vector_entry_point\", fast_trig=...)` "
+        "(wall clock, the kernel the env chooses), alternating the two settings.  `fast_trig=False` computes the "
+        "numbers of `physics.simulate` (and of the envs before session 9) to the last bit; `True` differs from "
+        "them at round-off (at most 4e-13 relative over the reference episodes, `tests/test_reference.py`).")
+    rep()
+
+
 def bench_reset_row(repeats):
     """Cost of one sub-env autoreset (``_reset_rows``: draw_episode from the row's generator + reset_row)."""
     out = {}
@@ -962,6 +991,9 @@ def main(argv=None) -> int:
 
     # -- field conditions
     field_rates = field_section(rep, seconds, repeats, args.quick)
+
+    # -- the inline sine and cosine against libm's
+    trig_section(rep, seconds, repeats)
 
     # -- substep cost vs arithmetic bound
     rep("## Cost of one physics substep against the scalar arithmetic bound (N = 5 modes)")

@@ -841,3 +841,18 @@ def test_substep_trace_equals_the_env_stepped_at_its_physics_step():
             info = fine.step(action)[4]
             for name in TRACE_NAMES:
                 assert trace[name][j] == info[name], (k, j, name)
+
+
+def test_fast_trig_is_a_flag_and_changes_the_numbers_only_at_round_off():
+    with pytest.raises(ValueError, match="fast_trig"):
+        LadleCraneEnv(fast_trig="yes")
+    fast, libm = LadleCraneEnv(initial_swing_angle=0.05), LadleCraneEnv(initial_swing_angle=0.05, fast_trig=False)
+    assert fast.config.fast_trig and not libm.config.fast_trig
+    fast.reset(seed=1)
+    libm.reset(seed=1)
+    for k in range(100):
+        action = np.array([np.sin(0.3 * k)], np.float32)
+        a, b = fast.step(action)[4], libm.step(action)[4]
+    assert a["swing_angle"] != b["swing_angle"] or a["midspan_deflection"] != b["midspan_deflection"]
+    assert a["swing_angle"] == pytest.approx(b["swing_angle"], rel=1e-10, abs=1e-15)
+    assert a["midspan_deflection"] == pytest.approx(b["midspan_deflection"], rel=1e-10)

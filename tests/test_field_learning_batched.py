@@ -5,6 +5,8 @@ included; and train.py --vec batched running the shipped recipe."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -121,3 +123,22 @@ def test_adapter_resets_give_what_the_same_step_autoreset_gives(env_id):
                 np.testing.assert_array_equal(a[key], b[key], err_msg=key)
         ends += int(d1.sum())
     assert ends >= 2 * n
+
+
+def test_every_recipe_plans_with_the_batched_env(tmp_path):
+    """Issue 12: ``train.py --vec batched`` runs every recipe of agents/hyperparams (each env section of each file:
+    its per-env wrappers have batched equivalents), without writing anything."""
+    import yaml
+
+    root = Path(__file__).resolve().parents[1] / "agents" / "hyperparams"
+    planned = 0
+    for path in sorted(root.glob("*.yml")):
+        algo = path.stem.split("_")[0]
+        sections = yaml.safe_load(path.read_text())
+        for env_id in (k for k in sections if k != "default" and k.endswith("-v0")):
+            plan = experiment.plan_run(algo=algo, env=env_id, hyperparams=str(path), vec="batched", timesteps=64,
+                                       run_dir=tmp_path / f"{path.stem}_{env_id}", progress=False, verbose=0)
+            experiment.batched_wrappers(plan.env_wrappers, plan.vec_env_wrappers)
+            planned += 1
+    assert planned >= len(list(root.glob("*.yml")))
+    assert not any(tmp_path.iterdir())

@@ -536,3 +536,19 @@ def test_the_field_suite_runs_ppo_as_the_field_ppo_once():
     names = [n for n, _, _ in sr.controller_factories("none", learned_entries("ppo,ppo_field,sac", learning),
                                                       suites.get_suite("ideal"), skipped)]
     assert names == ["ppo"] and [n for n, _ in skipped] == ["ppo_field", "sac"]
+
+
+def test_the_ideal_evaluation_leaves_out_the_field_policies():
+    """evaluate.py's LadleCrane-v0 evaluation runs the shipped policies that observe LadleCrane-v0's quantities
+    ("ppo" as the ideal PPO) and names the field ones it leaves out (a field policy fed LadleCrane-v0's
+    observation would act on the wrong quantities without an error)."""
+    from agents.evaluation.entries import learned_entries, runnable_on
+    from agents.learning import policy as learning
+    from crane_env.envs.spec import FIELD_OBSERVED
+
+    entries = learned_entries("shipped", learning)
+    kept, skipped = runnable_on(entries)
+    assert [e.name for e in kept] == ["ppo", "ppo_direct"]
+    assert [n for n, _ in skipped] == ["ppo_field", "sac"] and "midspan_deflection" not in skipped[0][1]
+    kept, skipped = runnable_on(entries, FIELD_OBSERVED)
+    assert [e.name for e in kept] == ["ppo", "ppo_field", "sac"] and [n for n, _ in skipped] == ["ppo_direct"]

@@ -117,3 +117,45 @@ def learned_entries(spec: str, learning) -> list[Entry]:
         kw, control_dt, notes = eval_env_kwargs(policy)
         out.append(Entry(name, policy, kw, control_dt, notes))
     return out
+
+
+def _trained_observed(entry):
+    """What a learned policy observes: ``observed`` of its env arguments over its training env's registered
+    ones (a policy trained on LadleCraneField-v0 observes the field env's quantities without naming them)."""
+    kwargs = dict(entry.env_kwargs or {})
+    if "observed" in kwargs:
+        return kwargs["observed"]
+    env_id = getattr(entry.predictor, "env_id", None)
+    if env_id:
+        import gymnasium as gym
+
+        import crane_env  # noqa: F401  (registers the env ids)
+
+        try:
+            return dict(gym.spec(env_id).kwargs).get("observed")
+        except gym.error.Error:
+            return None
+    return None
+
+
+def _names(observed) -> tuple[str, ...]:
+    from crane_env.envs.spec import observed_names
+
+    return observed_names(observed)
+
+
+def runnable_on(entries: list, observed=None) -> tuple[list, list]:
+    """(the learned entries that observe ``observed`` (names; None: LadleCrane-v0's), [(name, reason)] of the
+    others), the way :func:`agents.evaluation.suite_report.controller_factories` sorts a suite's: a shipped family
+    ("ppo") runs as its member that observes them."""
+    keep, skipped = [], []
+    for entry in entries:
+        trained = _names(_trained_observed(entry))
+        variant_for = getattr(entry.predictor, "variant_for", None)
+        if trained != _names(observed) and (variant_for is None or variant_for(observed) is None):
+            missing = [q for q in trained if q not in _names(observed)]
+            skipped.append((entry.name, f"it observes {', '.join(missing) or trained}, which this env does not "
+                                        "sense" if missing else f"it observes {trained}, this env {_names(observed)}"))
+            continue
+        keep.append(entry)
+    return keep, skipped

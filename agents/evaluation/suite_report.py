@@ -27,7 +27,7 @@ import numpy as np
 from agents.control.controllers import BASELINE_NAMES, baseline_controllers
 
 from . import benchmark as bm
-from .entries import eval_env_kwargs, split_names
+from .entries import _names, _trained_observed, eval_env_kwargs, split_names
 from .suites import Suite
 
 __all__ = ["FIELD_RIVALS", "controller_factories", "markdown", "provenance", "run_suite", "timing_markdown",
@@ -133,31 +133,6 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
             models[Path(path).resolve()] = entry.name
         out.append((entry.name, _policy_factory(entry.predictor), list(entry.notes)))
     return out
-
-
-def _trained_observed(entry):
-    """What a learned policy observes: ``observed`` of its env arguments over its training env's registered
-    ones (a policy trained on LadleCraneField-v0 observes the field env's quantities without naming them)."""
-    kwargs = dict(entry.env_kwargs or {})
-    if "observed" in kwargs:
-        return kwargs["observed"]
-    env_id = getattr(entry.predictor, "env_id", None)
-    if env_id:
-        import gymnasium as gym
-
-        import crane_env  # noqa: F401  (registers the env ids)
-
-        try:
-            return dict(gym.spec(env_id).kwargs).get("observed")
-        except gym.error.Error:
-            return None
-    return None
-
-
-def _names(observed) -> tuple[str, ...]:
-    from crane_env.envs.spec import observed_names
-
-    return observed_names(observed)
 
 
 def run_suite(suite: Suite, factories, *, physics_dt: float, batch: int, log=None, timing: dict | None = None,

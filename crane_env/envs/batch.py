@@ -14,6 +14,7 @@ from .config import EnvConfig
 from .kernel import (
     C_BETA,
     C_DT,
+    C_FAST_TRIG,
     C_GAMMA,
     C_MAXITER,
     C_NSUB,
@@ -119,6 +120,7 @@ def control_row(config: EnvConfig) -> np.ndarray:
     row[C_GAMMA] = NEWMARK_GAMMA
     row[C_TOL] = config.newton_tol
     row[C_MAXITER] = config.newton_max_iter
+    row[C_FAST_TRIG] = 1.0 if config.fast_trig else 0.0
     return row
 
 

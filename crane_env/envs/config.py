@@ -78,6 +78,10 @@ class EnvConfig:
     failure_penalty: float = DEFAULT_WEIGHTS["failure_penalty"]
     newton_tol: float = 1e-10
     newton_max_iter: int = 25
+    #: The equations' sines and cosines from the inline approximation ``physics.trig.sin_cos`` (within 1 ulp of
+    #: the C library's; vectorisable, so the vector env's lanes pack into SIMD) instead of libm (False: the numbers
+    #: of ``physics.simulate`` to the last bit).
+    fast_trig: bool = True
     # ---- field conditions (defaults: the ideal crane) --------------------------------------------------------
     start_range: tuple[float, float] | None = None
     target_rope_length: float | None = None
@@ -173,6 +177,9 @@ class EnvConfig:
             put(name, checks.number(OWNER, name, getattr(self, name)))
         put("newton_tol", checks.positive(OWNER, "newton_tol", self.newton_tol))
         put("newton_max_iter", checks.integer(OWNER, "newton_max_iter", self.newton_max_iter, low=1))
+        if not isinstance(self.fast_trig, (bool, np.bool_)):
+            raise ValueError(f"{OWNER}.fast_trig = {self.fast_trig!r} must be True or False")
+        put("fast_trig", bool(self.fast_trig))
         self._check_field_conditions(put)
 
     def _check_field_conditions(self, put) -> None:

@@ -133,6 +133,8 @@ class LadleCraneEnv(gym.Env):
     | start_range, initial_swing_rate_range      |                  | m, rad, m, rad/s)                     |
     | progress_weight ... failure_penalty        | see rewards.py   | reward weights                        |
     | newton_tol, newton_max_iter                | 1e-10, 25        | Newton convergence per substep        |
+    | fast_trig                                  | True             | inline sin/cos (1 ulp of libm) in the |
+    |                                            |                  | equations; False: libm, simulate()'s  |
     | target_rope_length                         | None             | rope length [m] to hoist to (None:    |
     |                                            |                  | keep the start length)                |
     | target_rope_length_range                   | None             | (low, high) [m], drawn per episode    |

@@ -182,8 +182,9 @@ C_BETA = CONTROL.index("newmark_beta")
 C_GAMMA = CONTROL.index("newmark_gamma")
 C_TOL = CONTROL.index("newton_tol")
 C_MAXITER = CONTROL.index("newton_max_iter")
-#: 1: the chunked step takes sine and cosine from the inline ``physics.trig.sin_cos`` (within 1 ulp of the C
-#: library's, vectorisable), 0 (today): from the C library, bit for bit the crane-by-crane step.
+#: 1 (``EnvConfig.fast_trig``, the default): the substeps take the equations' sines and cosines from the inline
+#: ``physics.trig.sin_cos`` (within 1 ulp of the C library's, vectorisable), in the chunked step and the
+#: crane-by-crane step alike (bit for bit the same numbers); 0: from the C library (``physics.simulate``'s).
 C_FAST_TRIG = CONTROL.index("fast_trig")
 
 #: The physical outputs, in SI units (the env's info keys).
@@ -601,6 +602,7 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
     tol = ctrl[C_TOL]
     max_iter = int(ctrl[C_MAXITER])
     nsub = int(ctrl[C_NSUB])
+    fast_trig = ctrl[C_FAST_TRIG] > 0.5
     step = int(ep[EP_STEP])
     drive, hoist_control, auto_hoist, knocks = _step_modes(st, ep, cmd)
     sensors = st[SET_SENSORS] > 0.5
@@ -617,9 +619,9 @@ def _substeps(p, n, s, cmd, hoist_cmd, st, ep, ctrl, wk, sens, tr):
         a, x_new, v_new, lp_new, lpd_new, lpdd, fp_new, resolve = _substep_inputs(
             s, cmd, hoist_cmd, st, ep, g, nsub, dt, drive, hoist_control, auto_hoist, knocks)
         if resolve:
-            initial_acceleration(p, x, v, a, lp, lpd, lpdd, s[S_FP], y, dy, ddy, wk)
+            initial_acceleration(p, x, v, a, lp, lpd, lpdd, s[S_FP], y, dy, ddy, wk, fast_trig)
         it = newmark_substep(p, x_new, v_new, a, lp_new, lpd_new, lpdd, fp_new, y, dy, ddy, dt, beta, gamma, tol,
-                             max_iter, wk)
+                             max_iter, wk, fast_trig)
         if it < 0:
             return it, iters_max, swing_int, defl_int, cabin_int
         iters_max = max(iters_max, it)
@@ -659,8 +661,10 @@ def _trace_values(ep, t, x, v, a, th, thd, w, wdyn, cab, lp, lpd, fp, row):
 
 
 @cached_njit(inline="always")
-def _outputs(p, n, s, ep, iters, wk, ph):
-    """The physical outputs of the state row ``s`` into ``ph`` (leaves the reward entries alone)."""
+def _outputs(p, n, s, ep, iters, wk, ph, fast_trig):
+    """The physical outputs of the state row ``s`` into ``ph`` (leaves the reward entries alone); the mode shapes
+    at the trolley with the substeps' sine and cosine (``fast_trig``: the substep trace's quasi-static deflection
+    is the same number)."""
     y, dy, ddy = _coordinates(s, n + 2)
     x = s[S_X]
     lp = s[S_L]
@@ -673,7 +677,7 @@ def _outputs(p, n, s, ep, iters, wk, ph):
     ph[O_W] = _midspan(n, y)
     ph[O_WD] = _midspan(n, dy)
     ph[O_CAB] = _cabin_acceleration(p, n, ddy)
-    mode_values(x, p[P_LB], n, wk)  # phi at the trolley position
+    mode_values(x, p[P_LB], n, wk, fast_trig)  # phi at the trolley position
     ph[O_WSTAT] = quasi_static_midspan(p, n, wk[0:n])
     ph[O_XP] = x + lp * math.sin(y[n])
     ph[O_ITERS] = iters
@@ -736,7 +740,7 @@ def _finish_step(p, n, s, st, ep, ctrl, weights, ph, fl, wk, sens, ob, status, i
     bookkeeping, the reward and its terms, the observation."""
     failed = status != STATUS_OK
     fl[F_STATUS] = status
-    _outputs(p, n, s, ep, iters, wk, ph)
+    _outputs(p, n, s, ep, iters, wk, ph, ctrl[C_FAST_TRIG] > 0.5)
     progress, delivered_now = _episode_step(st, ep, ph, failed, fl)
     ph[O_REWARD] = reward_terms(weights, progress, ctrl[C_DT] * int(ctrl[C_NSUB]), swing_int, defl_int, cabin_int,
                                 abs(ph[O_XP] - ep[EP_TARGET]), fl[F_TERMINATED] + fl[F_TRUNCATED] > 0,
@@ -1050,7 +1054,8 @@ def env_reset_one(b, pk, state, settings, episode, out, obs, flags, work, sensor
     s[S_FP] = 0.0
     static_state(p, start, swing_angle, y, dy)
     dy[n] = swing_rate
-    initial_acceleration(p, start, 0.0, 0.0, s[S_L], 0.0, 0.0, 0.0, y, dy, ddy, wk)
+    fast_trig = ctrl[C_FAST_TRIG] > 0.5
+    initial_acceleration(p, start, 0.0, 0.0, s[S_L], 0.0, 0.0, 0.0, y, dy, ddy, wk, fast_trig)
     ep[EP_PREV_ERROR] = abs(ep[EP_TARGET] - start)
     ep[EP_STEP] = 0.0
     ep[EP_DELIVERED] = 0.0
@@ -1058,7 +1063,7 @@ def env_reset_one(b, pk, state, settings, episode, out, obs, flags, work, sensor
         ep[EP_CMD + k] = 0.0
     for k in range(ph.shape[0]):
         ph[k] = 0.0
-    _outputs(p, n, s, ep, 0, wk, ph)
+    _outputs(p, n, s, ep, 0, wk, ph, fast_trig)
     ph[O_WSTAT] = ph[O_W]  # at rest the deflection is the quasi-static one
     for k in range(flags.shape[1]):
         flags[b, k] = 0

@@ -40,6 +40,7 @@ import numpy as np
 
 from ._jit import cached_njit
 from .newmark import newmark_correct, newmark_predict
+from .trig import sin_cos
 from .params import (
     P_CABIN,
     P_CD,
@@ -73,12 +74,20 @@ STATUS_NON_FINITE = -2
 
 
 @cached_njit(inline="always")
-def mode_values(x, beam_length, n, work):
+def _sin_cos(x, fast_trig):
+    """(sin x, cos x): the C library's, or with ``fast_trig`` the inline :func:`crane_env.physics.trig.sin_cos`
+    (within 1 ulp of it; what the vector env's lanes use, so that the single env computes their numbers)."""
+    if fast_trig:
+        return sin_cos(x)
+    return math.sin(x), math.cos(x)
+
+
+@cached_njit(inline="always")
+def mode_values(x, beam_length, n, work, fast_trig=False):
     """phi_i(x) = sin(i pi x / l_b) and its first two x-derivatives, i = 1..n, into work[0:n], work[n:2n] and
-    work[2n:3n] (angle-addition recurrence: two libm calls for all modes)."""
+    work[2n:3n] (angle-addition recurrence: one sine and cosine for all modes; ``fast_trig``: :func:`_sin_cos`)."""
     alpha = math.pi * x / beam_length
-    s1 = math.sin(alpha)
-    c1 = math.cos(alpha)
+    s1, c1 = _sin_cos(alpha, fast_trig)
     s = s1
     c = c1
     for i in range(n):
@@ -97,14 +106,16 @@ def work_size(n):
 
 
 @cached_njit(inline="always")
-def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, cached=False):
+def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, cached=False,
+                        fast_trig=False):
     """Residual R at (y, dy, ddy) into ``res``, and the Newton correction delta = -J^-1 R into ``delta``, with
     the trolley at (x_c, v_c, a_c), the pendulum length l = lp with rate lpd and acceleration lpdd, and the force
     per payload mass fp = F / m_p on the payload.
 
     J = dR/dddy along the Newmark path (dy = dy* + cv ddy, y = y* + cx ddy): with cv = gamma dt, cx = beta dt^2 it
     is Newmark's effective matrix; with cv = cx = 0 it is the mass matrix.  J is diagonal plus low rank, so the
-    solve eliminates theta and r and reduces to a 2x2 system: O(N) work.
+    solve eliminates theta and r and reduces to a 2x2 system: O(N) work.  ``fast_trig``: sines and cosines from
+    :func:`_sin_cos`'s inline approximation.
     """
     mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
     mp = pk[P_PAYLOAD]
@@ -119,7 +130,7 @@ def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx
     C0 = P_HEADER + n
     D0 = P_HEADER + 2 * n
     if not cached:  # x_c, v_c, a_c, cv, cx are fixed over a substep: phi.., evec and 1/Dg too
-        mode_values(xc, lb, n, work)
+        mode_values(xc, lb, n, work, fast_trig)
 
     th = y[n]
     thd = dy[n]
@@ -141,8 +152,7 @@ def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx
     cabin_force = md * (dqdd + rdd - g)
 
     if nonlinear:
-        st = math.sin(th)
-        ct = math.cos(th)
+        st, ct = _sin_cos(th, fast_trig)
         # Each hoisting / force term is added last, so that with l' = l'' = f = 0 every number is the same as
         # without them, bit for bit (x + 0.0 == x).
         pend = -mp * lp * (st * thdd + ct * thd * thd) + mp * (lpdd * ct - 2.0 * lpd * thd * st)
@@ -220,11 +230,12 @@ def coupled_corrections(mt, md, sq, st_eff, jtt, jrr, r_th, r_r, ey0, ea, ed, dy
 
 
 @cached_njit
-def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work):
+def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work, fast_trig=False):
     """Solve the equations of motion for ddy at the state (y, dy), trolley kinematics (x_c, v_c, a_c), pendulum
     length, rate and acceleration (lp, lpd, lpdd) and force per payload mass fp.
 
     R is linear in ddy at a fixed state, so one solve with the mass matrix is exact.  Writes ``ddy`` in place.
+    ``fast_trig``: as :func:`newmark_substep`.
     """
     n = int(pk[P_NMODES])
     m = n + 2
@@ -233,19 +244,23 @@ def initial_acceleration(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, work):
     delta = work[base + m:base + 2 * m]
     for i in range(m):
         ddy[i] = 0.0
-    _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, 0.0, 0.0, work, res, delta)
+    _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, 0.0, 0.0, work, res, delta, False,
+                        fast_trig)
     for i in range(m):
         ddy[i] = delta[i]
 
 
 @cached_njit
-def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gamma, tol, max_iter, work):
+def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gamma, tol, max_iter, work,
+                    fast_trig=False):
     """One Newmark step of the crane to a trolley state (x_c, v_c, a_c), pendulum length (lp, lpd, lpdd) and
     payload force per mass fp at the end of the step.
 
     On entry (y, dy, ddy) is the state at the start; on return, the state at the end.  The nonlinear equations
     are solved by Newton's method until max|delta ddy| <= tol (max|ddy| + 1 m/s^2).  Returns the number of
     iterations, or STATUS_NOT_CONVERGED / STATUS_NON_FINITE (the arrays then hold garbage: keep a copy).
+    ``fast_trig``: the sines and cosines of the equations from the inline :func:`crane_env.physics.trig.sin_cos`
+    (within 1 ulp of the C library's; the envs' default) instead of libm (:func:`crane_env.physics.simulate.simulate`'s).
     """
     n = int(pk[P_NMODES])
     m = n + 2
@@ -259,7 +274,8 @@ def newmark_substep(pk, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, dt, beta, gam
     cv = gamma * dt
     for it in range(1, max_iter + 1):
         newmark_correct(y_pred, dy_pred, ddy, dt, beta, gamma, y, dy)
-        _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, it > 1)
+        _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx, work, res, delta, it > 1,
+                            fast_trig)
         amax = 0.0
         dmax = 0.0
         check = 0.0  # NaN or inf if any entry is: max() would drop a NaN

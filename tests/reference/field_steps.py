@@ -1,7 +1,9 @@
 """Write ``field_steps.json``: digests of every array the env step writes, step by step, under the field conditions,
 as the crane-by-crane step (``kernel.env_step_rows_serial``) computes them.
 
-Generated with the crane-by-crane step of commit 5f8361b's physics (the step before it ran on chunks), by::
+Generated with the crane-by-crane step of commit 5f8361b's physics (the step before it ran on chunks); regenerated
+in session 9 when the envs' default became ``fast_trig=True`` (the inline sine and cosine, within 1 ulp of libm):
+the ``field_libm`` case (``fast_trig=False``) has the digests of the earlier ``field_trace``, bit for bit.  By::
 
     python tests/reference/field_steps.py
 
@@ -25,8 +27,10 @@ from crane_env.physics.lanes import LANES
 OUT = pathlib.Path(__file__).with_name("field_steps.json")
 
 #: (name, env id, env keyword arguments): the field conditions with the substep trace, with the hoist commanded,
-#: the randomised ideal crane, and too few Newton iterations (lanes fail while others go on).
+#: the randomised ideal crane, and too few Newton iterations (lanes fail while others go on); and the field
+#: conditions with the trace on the C library's sine and cosine (``fast_trig=False``).
 CASES = (("field_trace", "LadleCraneField-v0", dict(record_substeps=True)),
+         ("field_libm", "LadleCraneField-v0", dict(record_substeps=True, fast_trig=False)),
          ("field_hoist_control", "LadleCraneField-v0", dict(hoist_control=True)),
          ("random", "LadleCraneRandom-v0", {}),
          ("field_failing", "LadleCraneField-v0", dict(newton_max_iter=2)))

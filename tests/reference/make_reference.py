@@ -21,10 +21,11 @@ from crane_env import CraneParams, TrapezoidalProfile, simulate
 OUT = pathlib.Path(__file__).with_name("ideal_crane.npz")
 
 
-def episode(env_id: str, steps: int, seed: int, keys=None) -> dict[str, np.ndarray]:
+def episode(env_id: str, steps: int, seed: int, keys=None, **env_kwargs) -> dict[str, np.ndarray]:
     """A seeded random-action run of the single env (resets included); ``keys``: the float info keys to record
-    (default: all of them)."""
-    env = gym.make(env_id)
+    (default: all of them); ``env_kwargs``: env arguments (the test passes ``fast_trig=False``, the reference's
+    C-library sine and cosine)."""
+    env = gym.make(env_id, **env_kwargs)
     rng = np.random.default_rng(seed)
     obs, info = env.reset(seed=seed)
     if keys is None:
@@ -43,8 +44,8 @@ def episode(env_id: str, steps: int, seed: int, keys=None) -> dict[str, np.ndarr
             "info_keys": np.array(keys)}
 
 
-def vector(env_id: str, num_envs: int, steps: int, seed: int) -> dict[str, np.ndarray]:
-    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+def vector(env_id: str, num_envs: int, steps: int, seed: int, **env_kwargs) -> dict[str, np.ndarray]:
+    envs = gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", **env_kwargs)
     rng = np.random.default_rng(seed)
     obs, _ = envs.reset(seed=seed)
     rows_obs, rows_rew = [obs], []
