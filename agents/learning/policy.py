@@ -7,6 +7,8 @@
     policy = load_policy("runs/ppo_20250101-120000")  # a train.py run folder (its final model)
     policy = load_policy("runs/ppo_x/best_model.zip") # a model file (its normalisation is found beside it)
     action, _ = policy.predict(obs)                   # obs straight from gymnasium.make("LadleCrane-v0")
+    sac = load_policy("sac").bind(field_env)          # the field crane's SAC (LadleCraneField-v0)
+    ppo = load_policy("ppo").bind(field_env)          # "ppo" bound to a field env: the field PPO (VARIANTS)
 
 The predictor applies the frozen observation statistics of the ``VecNormalize`` wrapper the model was trained
 under (no updates, no reward normalisation), and first :func:`agents.learning.features.fine_features` if the
