@@ -144,6 +144,16 @@ def _names(observed) -> tuple[str, ...]:
     return observed_names(observed)
 
 
+def layout_mismatch(trained, observed, env: str) -> str:
+    """Why a policy that observes ``trained`` cannot run on ``env`` (e.g. "the suite's env"), which observes
+    ``observed`` (names, None: LadleCrane-v0's)."""
+    trained, observed = _names(trained), _names(observed)
+    missing = [q for q in trained if q not in observed]
+    if missing:
+        return f"it observes {', '.join(missing)}, which {env} does not sense"
+    return f"it observes {trained}, {env} {observed}"
+
+
 def runnable_on(entries: list, observed=None) -> tuple[list, list]:
     """(the learned entries that observe ``observed`` (names; None: LadleCrane-v0's), [(name, reason)] of the
     others), the way :func:`agents.evaluation.suite_report.controller_factories` sorts a suite's: a shipped family
@@ -153,9 +163,7 @@ def runnable_on(entries: list, observed=None) -> tuple[list, list]:
         trained = _names(_trained_observed(entry))
         variant_for = getattr(entry.predictor, "variant_for", None)
         if trained != _names(observed) and (variant_for is None or variant_for(observed) is None):
-            missing = [q for q in trained if q not in _names(observed)]
-            skipped.append((entry.name, f"it observes {', '.join(missing) or trained}, which this env does not "
-                                        "sense" if missing else f"it observes {trained}, this env {_names(observed)}"))
+            skipped.append((entry.name, layout_mismatch(trained, observed, "this env")))
             continue
         keep.append(entry)
     return keep, skipped

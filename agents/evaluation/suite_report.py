@@ -27,7 +27,7 @@ import numpy as np
 from agents.control.controllers import BASELINE_NAMES, baseline_controllers
 
 from . import benchmark as bm
-from .entries import _names, _trained_observed, eval_env_kwargs, split_names
+from .entries import _names, _trained_observed, eval_env_kwargs, layout_mismatch, split_names
 from .suites import Suite
 
 __all__ = ["FIELD_RIVALS", "controller_factories", "markdown", "provenance", "run_suite", "timing_markdown",
@@ -122,9 +122,7 @@ def controller_factories(controllers: str, policies: list, suite: Suite,
                 skipped.append((entry.name, reason))
             continue
         if _names(trained) != _names(observed):
-            missing = [q for q in _names(trained) if q not in _names(observed)]
-            reason = (f"it observes {', '.join(missing)}, which the suite's env does not sense" if missing else
-                      f"it observes {_names(trained)}, the suite's env {_names(observed)}")
+            reason = layout_mismatch(trained, observed, "the suite's env")
             print(f"note: policy {entry.name!r} skipped on suite {suite.name!r}: {reason}")
             if skipped is not None:
                 skipped.append((entry.name, reason))
