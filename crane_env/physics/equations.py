@@ -40,7 +40,7 @@ import numpy as np
 
 from ._jit import cached_njit
 from .newmark import newmark_correct, newmark_predict
-from .trig import sin_cos
+from .trig import sin_cos_of as _sin_cos
 from .params import (
     P_CABIN,
     P_CD,
@@ -74,18 +74,9 @@ STATUS_NON_FINITE = -2
 
 
 @cached_njit(inline="always")
-def _sin_cos(x, fast_trig):
-    """(sin x, cos x): the C library's, or with ``fast_trig`` the inline :func:`crane_env.physics.trig.sin_cos`
-    (within 1 ulp of it; what the vector env's lanes use, so that the single env computes their numbers)."""
-    if fast_trig:
-        return sin_cos(x)
-    return math.sin(x), math.cos(x)
-
-
-@cached_njit(inline="always")
 def mode_values(x, beam_length, n, work, fast_trig=False):
     """phi_i(x) = sin(i pi x / l_b) and its first two x-derivatives, i = 1..n, into work[0:n], work[n:2n] and
-    work[2n:3n] (angle-addition recurrence: one sine and cosine for all modes; ``fast_trig``: :func:`_sin_cos`)."""
+    work[2n:3n] (angle-addition recurrence: one sine and cosine for all modes; ``fast_trig``: :func:`crane_env.physics.trig.sin_cos_of`)."""
     alpha = math.pi * x / beam_length
     s1, c1 = _sin_cos(alpha, fast_trig)
     s = s1
@@ -115,7 +106,7 @@ def _residual_and_solve(pk, n, xc, vc, ac, lp, lpd, lpdd, fp, y, dy, ddy, cv, cx
     J = dR/dddy along the Newmark path (dy = dy* + cv ddy, y = y* + cx ddy): with cv = gamma dt, cx = beta dt^2 it
     is Newmark's effective matrix; with cv = cx = 0 it is the mass matrix.  J is diagonal plus low rank, so the
     solve eliminates theta and r and reduces to a 2x2 system: O(N) work.  ``fast_trig``: sines and cosines from
-    :func:`_sin_cos`'s inline approximation.
+    :func:`crane_env.physics.trig.sin_cos_of`'s inline approximation.
     """
     mt = pk[P_TROLLEY] + pk[P_PAYLOAD]
     mp = pk[P_PAYLOAD]

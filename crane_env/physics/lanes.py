@@ -56,7 +56,7 @@ from .equations import (
     work_size,
 )
 from .layout import Layout
-from .trig import sin_cos
+from .trig import sin_cos_of as _sin_cos
 from .params import (
     P_CABIN,
     P_CD,
@@ -74,15 +74,6 @@ from .params import (
 
 __all__ = ["CHUNK", "LANES", "MAX_MODES", "array_row", "chunk_arrays", "initial_acceleration_chunk",
            "newmark_substep_chunk", "put_params", "run_substeps"]
-
-@cached_njit(inline="always", error_model="numpy")
-def _sin_cos(x, fast_trig):
-    """(sin x, cos x): the C library's (the scalar code's, bit for bit) or the inline ``trig.sin_cos`` (within
-    1 ulp of it, and vectorisable).  ``fast_trig`` is the same for a whole loop, which the compiler unswitches."""
-    if fast_trig:
-        return sin_cos(x)
-    return math.sin(x), math.cos(x)
-
 
 #: Cranes per chunk (the SIMD lanes of one row loop; 32 doubles = 8 AVX2 registers per row).
 LANES = 32

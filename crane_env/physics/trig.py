@@ -13,9 +13,11 @@ beyond (NaN for inf and NaN).
 
 from __future__ import annotations
 
+import math
+
 from ._jit import cached_njit
 
-__all__ = ["sin_cos"]
+__all__ = ["sin_cos", "sin_cos_of"]
 
 _TWO_OVER_PI = 6.36619772367581382433e-01
 _PIO2_1 = 1.57079632673412561417e+00  # first 33 bits of pi/2
@@ -68,3 +70,13 @@ def sin_cos(x):
     sin_x = -sin_x if q == 2.0 or q == 3.0 else sin_x
     cos_x = -cos_x if q == 1.0 or q == 2.0 else cos_x
     return sin_x, cos_x
+
+
+@cached_njit(inline="always", error_model="numpy")
+def sin_cos_of(x, fast_trig):
+    """(sin x, cos x): the C library's, or with ``fast_trig`` the inline :func:`sin_cos` (within 1 ulp of it, and
+    vectorisable), for the equations of the single env (``physics.equations``) and of the lanes alike, so that the
+    two compute the same numbers.  ``fast_trig`` is the same for a whole loop, which the compiler unswitches."""
+    if fast_trig:
+        return sin_cos(x)
+    return math.sin(x), math.cos(x)
